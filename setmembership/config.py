@@ -1,0 +1,57 @@
+"""Defaults and tolerances, in one place.
+
+Every numerical tolerance the library uses is defined here so that it can be
+read, documented and (if really needed) changed in one spot. The values are
+plain module attributes; functions read them at call time unless the value is
+baked into a constructor default.
+"""
+
+__all__ = [
+    "DEFAULT_METHOD",
+    "DEFAULT_ON_INCONSISTENT",
+    "SAFETY_INFLATION",
+    "CONTAINS_TOL",
+    "SPD_SYMMETRY_RTOL",
+    "LP_TIE_RTOL",
+    "LP_FEASIBILITY_TOL",
+    "VALIDATION_TOL",
+    "DEFAULT_COMPUTATION_DELAY",
+    "DEFAULT_SAMPLE_TIME",
+]
+
+#: Ellipsoid update used when none is named.
+DEFAULT_METHOD = "min-volume"
+
+#: What an estimator does when a strip misses the set (everything falsified):
+#: ``"raise"`` (InconsistentDataError), ``"status"`` (keep the set, return
+#: Status.INCONSISTENT) or ``"reset"`` (back to the prior, then apply the strip).
+DEFAULT_ON_INCONSISTENT = "raise"
+
+#: Relative inflation of every updated ellipsoid shape. The Fogel-Huang update is
+#: exact in real arithmetic; this margin (far below any practical effect on
+#: volume) keeps the guarantee "truth inside" true in floating point too.
+SAFETY_INFLATION = 1e-10
+
+#: Default tolerance of ``contains`` tests: a point is inside when its
+#: constraint value exceeds the boundary by at most this (relative) amount.
+CONTAINS_TOL = 1e-9
+
+#: Relative asymmetry accepted in a user-supplied shape matrix.
+SPD_SYMMETRY_RTOL = 1e-10
+
+#: Chebyshev-centre tie-break: among centres whose inscribed radius is within
+#: this relative distance of the optimum, the one closest to a reference point.
+LP_TIE_RTOL = 1e-6
+
+#: Absolute slack with which an LP solution counts as feasible.
+LP_FEASIBILITY_TOL = 1e-9
+
+#: Slack (relative to the bound) allowed when a validated estimator checks that
+#: its ellipsoid centre is unfalsified by the stored strips.
+VALIDATION_TOL = 1e-9
+
+#: Seconds between a falsification and the new parameter entering the loop.
+DEFAULT_COMPUTATION_DELAY = 1e-3
+
+#: Controller sampling period in seconds (1 kHz).
+DEFAULT_SAMPLE_TIME = 1e-3

@@ -1,0 +1,47 @@
+"""Outcomes of an estimator update and the error raised for inconsistent data."""
+
+import enum
+
+__all__ = ["Status", "InconsistentDataError", "INCONSISTENCY_POLICIES"]
+
+
+class Status(enum.IntEnum):
+    """What one strip did to an estimator.
+
+    The integer values are the status codes returned by the numba kernels in
+    :mod:`setmembership.kernels`.
+    """
+
+    #: The set shrank (or was replaced by a smaller outer bound).
+    UPDATED = 0
+    #: The strip contains the whole set: nothing was learnt, nothing changed.
+    NO_INFORMATION = 1
+    #: The strip misses the set: every parameter is falsified.
+    INCONSISTENT = 2
+    #: The set was reset to the prior because the strip was inconsistent
+    #: (policy ``"reset"``), and the strip was then applied to the prior.
+    RESET = 3
+
+
+#: Accepted values of the ``on_inconsistent`` argument.
+INCONSISTENCY_POLICIES = ("raise", "status", "reset")
+
+
+class InconsistentDataError(RuntimeError):
+    """The data falsify every parameter: the feasible set is empty.
+
+    Attributes
+    ----------
+    row : int
+        Index of the first offending row in the call that raised.
+    residual : float
+        Prediction error ``y - phi' c`` of that row at the current centre.
+    bound : float
+        The noise bound of that row.
+    """
+
+    def __init__(self, message, row=0, residual=float("nan"), bound=float("nan")):
+        super().__init__(message)
+        self.row = row
+        self.residual = residual
+        self.bound = bound
