@@ -17,6 +17,9 @@ __all__ = [
     "VALIDATION_TOL",
     "DEFAULT_COMPUTATION_DELAY",
     "DEFAULT_SAMPLE_TIME",
+    "MIN_STRIP_RATIO",
+    "DASGUPTA_HUANG_MAX_WEIGHT",
+    "POLYTOPE_VOLUME_MAX_DIM",
 ]
 
 #: Ellipsoid update used when none is named.
@@ -55,3 +58,28 @@ DEFAULT_COMPUTATION_DELAY = 1e-3
 
 #: Controller sampling period in seconds (1 kHz).
 DEFAULT_SAMPLE_TIME = 1e-3
+
+#: A tightened strip is never narrower than this fraction of the ellipsoid's
+#: half-width along ``phi`` (a strip that only touches the ellipsoid would give
+#: a singular shape); widening a strip keeps the bound sound.
+MIN_STRIP_RATIO = 1e-9
+
+#: Upper limit ``alpha < 1`` of the Dasgupta-Huang weight ``lambda``.
+DASGUPTA_HUANG_MAX_WEIGHT = 0.9
+
+#: Highest dimension in which a polytope's volume is computed exactly.
+POLYTOPE_VOLUME_MAX_DIM = 8
+
+#: Smallest inertia (kg m^2) admitted by the plants' physical priors
+#: (``TwoLinkArm.physical_prior_box``: ``th2`` and ``th1 - th2``;
+#: ``SingleLink.physical_prior_box``: ``J``). Far below any real link, far enough
+#: from zero that the prior excludes ``theta = 0`` (which gives ``u = 0`` and is
+#: never falsified by its own data).
+PRIOR_MIN_INERTIA = 0.1
+
+#: Half edge of the default prior box ``[-PRIOR_BOUND, PRIOR_BOUND]^n`` of the
+#: plants' physical priors (the seed paper's ``Theta0`` has edge 200).
+PRIOR_BOUND = 100.0
+
+#: Gravitational acceleration (m/s^2) used by ``SingleLink.theta_from_physical``.
+STANDARD_GRAVITY = 9.80665
