@@ -20,6 +20,9 @@ __all__ = [
     "MIN_STRIP_RATIO",
     "DASGUPTA_HUANG_MAX_WEIGHT",
     "POLYTOPE_VOLUME_MAX_DIM",
+    "PRIOR_MIN_INERTIA",
+    "PRIOR_BOUND",
+    "STANDARD_GRAVITY",
 ]
 
 #: Ellipsoid update used when none is named.
