@@ -1,0 +1,161 @@
+"""The linear-in-parameter plant protocol.
+
+Every plant in :mod:`setmembership.plants` is *linear in its parameters*: for
+each sample it gives a regressor matrix ``Phi`` (``n_outputs x n_params``) and a
+measured output ``y`` (``n_outputs``) with
+
+.. math::
+
+    y = \\Phi \\, \\theta + v, \\qquad |v_i| \\le \\gamma_i .
+
+Each row of ``Phi`` with its entry of ``y`` is one strip of the set-membership
+estimators, so an estimator is driven by *any* plant without plant-specific
+code::
+
+    Phi, y = plant.measurement(*sample)      # Phi (n_outputs, n_params), y (n_outputs,)
+    statuses = estimator.update(Phi, y, bound)
+
+    Phi, y = plant.record(*signals)          # whole record, rows stacked sample by sample
+    statuses = estimator.update_batch(Phi, y, bound)
+
+The protocol is a :class:`typing.Protocol` (structural typing), not an abstract
+base class: a user's plant needs no inheritance from this library, only the
+attributes and methods below. ``isinstance(obj, LinearInParameterPlant)`` checks
+that they are present (not their signatures).
+
+What ``sample`` and ``signals`` are depends on the kind of plant:
+
+* mechanical plants (:class:`MechanicalPlant`: the two-link arm, the single
+  link): ``sample = (q, qd, qdd, tau)`` with vectors of length ``n_dof``, and
+  ``Phi = regressor(q, qd, qdd)``, ``y = tau``. The true dynamics for
+  simulation is ``forward_dynamics(theta, q, qd, tau) -> qdd``.
+* input-output models (:class:`~setmembership.plants.arx.ARXModel`):
+  ``sample = (y_past, u_past, y)``; the true dynamics is
+  ``simulate(theta, u, noise) -> y``.
+
+Numba kernels of mechanical plants share one signature so that a jitted
+simulator can take them interchangeably::
+
+    regressor_into(q, qd, qdd, out)              out (n_dof, n_params)
+    forward_dynamics_into(theta, q, qd, tau, out) out (n_dof,)
+
+and return an ``int`` status: :data:`OK` or :data:`SINGULAR_INERTIA`.
+"""
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = [
+    "OK",
+    "SINGULAR_INERTIA",
+    "LinearInParameterPlant",
+    "MechanicalPlant",
+    "stack_measurements",
+]
+
+#: Kernel status: the output was written.
+OK = 0
+#: Kernel status: the inertia matrix of the given parameter is not positive
+#: definite (the forward dynamics is undefined or unphysical); ``out`` untouched.
+SINGULAR_INERTIA = 1
+
+
+@runtime_checkable
+class LinearInParameterPlant(Protocol):
+    """A plant whose output is linear in the parameter vector ``theta``.
+
+    Attributes
+    ----------
+    n_params : int
+        Length ``n`` of ``theta``.
+    n_outputs : int
+        Rows ``m`` of the regressor matrix per sample (one strip each).
+
+    Methods
+    -------
+    measurement(*sample) -> (Phi, y)
+        One sample: ``Phi`` of shape ``(n_outputs, n_params)``, ``y`` of shape
+        ``(n_outputs,)``, both new float64 arrays, with ``y = Phi theta + v``.
+    record(*signals) -> (Phi, y)
+        A whole record: ``Phi`` of shape ``(N * n_outputs, n_params)`` and ``y``
+        of shape ``(N * n_outputs,)``, the rows of sample ``k`` at
+        ``k * n_outputs ... (k + 1) * n_outputs - 1``.
+    """
+
+    n_params: int
+    n_outputs: int
+
+    def measurement(self, *sample):  # pragma: no cover - protocol
+        ...
+
+    def record(self, *signals):  # pragma: no cover - protocol
+        ...
+
+
+@runtime_checkable
+class MechanicalPlant(LinearInParameterPlant, Protocol):
+    """A rigid-body plant ``H(theta, q) qdd + n(theta, q, qd) = tau`` linear in ``theta``.
+
+    Attributes
+    ----------
+    n_dof : int
+        Number of joints; ``q``, ``qd``, ``qdd`` and ``tau`` have this length
+        and ``n_outputs == n_dof``.
+
+    Methods
+    -------
+    regressor(q, qd, qdd) -> ndarray, shape (n_dof, n_params)
+        ``Y`` with ``Y theta = tau`` (the inverse dynamics).
+    forward_dynamics(theta, q, qd, tau) -> ndarray, shape (n_dof,)
+        ``qdd`` produced by torque ``tau`` (the true dynamics for simulation).
+    measurement(q, qd, qdd, tau) -> (Phi, y)
+        ``(regressor(q, qd, qdd), tau)``.
+    record(q, qd, qdd, tau) -> (Phi, y)
+        Arrays of shape ``(N, n_dof)``; rows stacked sample by sample.
+    """
+
+    n_dof: int
+
+    def regressor(self, q, qd, qdd):  # pragma: no cover - protocol
+        ...
+
+    def forward_dynamics(self, theta, q, qd, tau):  # pragma: no cover - protocol
+        ...
+
+
+def stack_measurements(plant, samples):
+    """Stack ``plant.measurement(*s)`` over an iterable of samples.
+
+    Parameters
+    ----------
+    plant : LinearInParameterPlant
+        Any plant of the protocol.
+    samples : iterable of tuple
+        Each item is the argument tuple of ``plant.measurement``.
+
+    Returns
+    -------
+    Phi : ndarray, shape (N * plant.n_outputs, plant.n_params)
+        Regressor rows, sample by sample.
+    y : ndarray, shape (N * plant.n_outputs,)
+        Measured outputs.
+
+    Notes
+    -----
+    A convenience for plain Python loops; the plants' ``record`` methods do the
+    same for whole arrays in numba.
+    """
+    n, m = int(plant.n_params), int(plant.n_outputs)
+    phis, ys = [], []
+    for s in samples:
+        Phi, y = plant.measurement(*s)
+        if Phi.shape != (m, n) or y.shape != (m,):
+            raise ValueError(
+                f"plant.measurement returned shapes {Phi.shape}, {y.shape}; expected {(m, n)}, {(m,)}"
+            )
+        phis.append(Phi)
+        ys.append(y)
+    if not phis:
+        return np.empty((0, n)), np.empty(0)
+    return np.ascontiguousarray(np.vstack(phis)), np.ascontiguousarray(np.concatenate(ys))

@@ -1,0 +1,247 @@
+"""A one-degree-of-freedom link with viscous and Coulomb friction and gravity.
+
+.. math::
+
+    J \\ddot q + b \\dot q + f_c\\, \\mathrm{sign}(\\dot q) + m g l \\sin q = u,
+    \\qquad \\theta = [J, b, f_c, mgl],
+
+so the regressor row is ``[qdd, qd, sign(qd), sin q]``. ``q = 0`` is the link
+hanging straight down (gravity pulls back towards it when ``mgl > 0``);
+``sign(0) = 0`` (Coulomb friction is not modelled at rest: no stiction).
+
+Kernels follow the mechanical-plant signature of
+:mod:`setmembership.plants.base` with ``n_dof = 1``: ``q``, ``qd``, ``qdd``,
+``tau`` are arrays of shape (1,), the regressor has shape (1, 4).
+"""
+
+import math
+
+import numba
+import numpy as np
+
+from .. import config
+from .._validation import as_float_array, as_matrix, as_vector
+from .base import OK, SINGULAR_INERTIA
+
+__all__ = [
+    "single_link_regressor_into",
+    "single_link_forward_dynamics_into",
+    "single_link_regressor_stack_into",
+    "SingleLink",
+]
+
+
+@numba.njit(cache=True)
+def _sign(x):
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return 0.0
+
+
+@numba.njit(cache=True)
+def single_link_regressor_into(q, qd, qdd, out):
+    """Write the regressor row ``[qdd, qd, sign(qd), sin q]`` into ``out``.
+
+    Parameters
+    ----------
+    q, qd, qdd : ndarray, shape (1,)
+    out : ndarray, shape (1, 4)
+
+    Returns
+    -------
+    int
+        ``OK``.
+    """
+    out[0, 0] = qdd[0]
+    out[0, 1] = qd[0]
+    out[0, 2] = _sign(qd[0])
+    out[0, 3] = math.sin(q[0])
+    return OK
+
+
+@numba.njit(cache=True)
+def single_link_forward_dynamics_into(theta, q, qd, tau, out):
+    """Write ``qdd = (tau - b qd - fc sign(qd) - mgl sin q) / J`` into ``out``.
+
+    Parameters
+    ----------
+    theta : ndarray, shape (4,)
+        ``[J, b, fc, mgl]``.
+    q, qd, tau : ndarray, shape (1,)
+    out : ndarray, shape (1,)
+
+    Returns
+    -------
+    int
+        ``OK``, or ``SINGULAR_INERTIA`` (``out`` untouched) when ``J <= 0``.
+    """
+    if not theta[0] > 0.0:
+        return SINGULAR_INERTIA
+    out[0] = (tau[0] - theta[1] * qd[0] - theta[2] * _sign(qd[0]) - theta[3] * math.sin(q[0])) / theta[0]
+    return OK
+
+
+@numba.njit(cache=True)
+def single_link_regressor_stack_into(q, qd, qdd, out):
+    """Stack the regressor rows of a record: row ``k`` from sample ``k``.
+
+    Parameters
+    ----------
+    q, qd, qdd : ndarray, shape (N, 1)
+    out : ndarray, shape (N, 4)
+
+    Returns
+    -------
+    int
+        ``OK``.
+    """
+    for k in range(q.shape[0]):
+        single_link_regressor_into(q[k], qd[k], qdd[k], out[k : k + 1])
+    return OK
+
+
+def _theta(x, name="theta"):
+    arr = as_vector(x, name, 4)
+    return arr if arr.flags.writeable else arr.copy()
+
+
+def _state(x, name):
+    return as_vector(x, name, 1)
+
+
+def _nonneg(x, name):
+    v = float(as_float_array(x, name, ndim=0))
+    if v < 0.0:
+        raise ValueError(f"{name} must be >= 0, got {v}")
+    return v
+
+
+class SingleLink:
+    """One link with friction and gravity as a :class:`~setmembership.plants.base.MechanicalPlant`.
+
+    Stateless; all joint quantities are arrays of shape (1,) (strict shapes, as
+    for the two-link arm with ``n_dof = 1``).
+
+    Attributes
+    ----------
+    n_params : int
+        4 (``[J, b, fc, mgl]``).
+    n_outputs : int
+        1.
+    n_dof : int
+        1.
+    """
+
+    n_params = 4
+    n_outputs = 1
+    n_dof = 1
+
+    def __repr__(self):
+        return "SingleLink()"
+
+    @staticmethod
+    def theta_from_physical(mass, com_distance, inertia_com=0.0, viscous=0.0, coulomb=0.0, g=config.STANDARD_GRAVITY):
+        """``theta = [J, b, fc, mgl]`` from the physical description.
+
+        .. math::
+
+            J = I_c + m l^2, \\qquad mgl = m g l
+
+        Parameters
+        ----------
+        mass : float
+            Link mass ``m`` (>= 0).
+        com_distance : float
+            Distance ``l`` from the joint to the centre of mass (>= 0).
+        inertia_com : float, optional
+            Inertia about the centre of mass ``I_c`` (>= 0).
+        viscous, coulomb : float, optional
+            Friction coefficients ``b`` and ``fc`` (>= 0).
+        g : float, optional
+            Gravity (default ``config.STANDARD_GRAVITY``).
+
+        Returns
+        -------
+        theta : ndarray, shape (4,)
+        """
+        m = _nonneg(mass, "mass")
+        l = _nonneg(com_distance, "com_distance")
+        ic = _nonneg(inertia_com, "inertia_com")
+        b = _nonneg(viscous, "viscous")
+        fc = _nonneg(coulomb, "coulomb")
+        g = _nonneg(g, "g")
+        return np.array([ic + m * l * l, b, fc, m * g * l])
+
+    def regressor(self, q, qd, qdd):
+        """Regressor ``[[qdd, qd, sign(qd), sin q]]``, shape (1, 4)."""
+        q, qd, qdd = _state(q, "q"), _state(qd, "qd"), _state(qdd, "qdd")
+        out = np.empty((1, 4))
+        single_link_regressor_into(q, qd, qdd, out)
+        return out
+
+    def inverse_dynamics(self, theta, q, qd, qdd):
+        """Torque ``u = J qdd + b qd + fc sign(qd) + mgl sin q``, shape (1,)."""
+        th = _theta(theta)
+        return self.regressor(q, qd, qdd) @ th
+
+    def forward_dynamics(self, theta, q, qd, tau):
+        """Acceleration ``qdd = (tau - b qd - fc sign(qd) - mgl sin q) / J``, shape (1,).
+
+        Raises
+        ------
+        ValueError
+            Bad input, or ``J = theta[0] <= 0``.
+        """
+        th, q, qd, tau = _theta(theta), _state(q, "q"), _state(qd, "qd"), _state(tau, "tau")
+        out = np.empty(1)
+        if single_link_forward_dynamics_into(th, q, qd, tau, out) != OK:
+            raise ValueError(f"theta[0] (the inertia J) must be > 0, got {th[0]}")
+        return out
+
+    def measurement(self, q, qd, qdd, tau):
+        """One sample as a strip: ``(regressor(q, qd, qdd), tau)``, shapes (1, 4) and (1,)."""
+        Phi = self.regressor(q, qd, qdd)
+        return Phi, _state(tau, "tau").copy()
+
+    def record(self, q, qd, qdd, tau):
+        """A whole record as strips.
+
+        Parameters
+        ----------
+        q, qd, qdd, tau : array_like, shape (N, 1)
+
+        Returns
+        -------
+        Phi : ndarray, shape (N, 4)
+        y : ndarray, shape (N,)
+        """
+        q = as_matrix(q, "q", (None, 1))
+        n = q.shape[0]
+        qd = as_matrix(qd, "qd", (n, 1))
+        qdd = as_matrix(qdd, "qdd", (n, 1))
+        tau = as_matrix(tau, "tau", (n, 1))
+        out = np.empty((n, 4))
+        single_link_regressor_stack_into(q, qd, qdd, out)
+        return out, tau.reshape(-1).copy()
+
+    @staticmethod
+    def physical_prior_box(bound=config.PRIOR_BOUND, min_inertia=config.PRIOR_MIN_INERTIA):
+        """Prior box ``J in [min_inertia, bound]``, ``b, fc, mgl in [0, bound]``.
+
+        Friction coefficients and ``mgl`` (with ``q = 0`` hanging down) are
+        non-negative; ``J >= min_inertia > 0`` keeps the forward dynamics
+        defined and excludes ``theta = 0``.
+
+        Returns
+        -------
+        lower, upper : ndarray, shape (4,)
+        """
+        bound = float(as_float_array(bound, "bound", ndim=0))
+        min_inertia = float(as_float_array(min_inertia, "min_inertia", ndim=0))
+        if not min_inertia > 0.0:
+            raise ValueError(f"min_inertia must be > 0, got {min_inertia}")
+        if not bound > min_inertia:
+            raise ValueError(f"bound must exceed min_inertia = {min_inertia}, got {bound}")
+        return np.array([min_inertia, 0.0, 0.0, 0.0]), np.full(4, bound)
