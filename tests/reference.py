@@ -1,0 +1,112 @@
+
+
+# ---------------------------------------------------------------------------
+# plants: plain-numpy references (two-link arm, single link, ARX)
+# ---------------------------------------------------------------------------
+import math as _math
+
+import numpy as _np
+
+
+def ref_two_link_inertia(theta, q):
+    """H(theta, q) of the two-link arm, straight from the formula (SPEC §2)."""
+    th1, th2, th3, th4 = theta
+    a = th3 * _np.cos(q[1]) + th4 * _np.sin(q[1])
+    return _np.array([[th1 + 2 * a, th2 + a], [th2 + a, th2]])
+
+
+def ref_two_link_coriolis(theta, q, qd, step=1e-6):
+    """C(theta, q, qd) from the Christoffel symbols of the inertia matrix.
+
+    ``C_kj = sum_i 0.5 (dH_kj/dq_i + dH_ki/dq_j - dH_ij/dq_k) qd_i`` with
+    central finite differences of :func:`ref_two_link_inertia` (accurate to ~1e-9).
+    """
+    q = _np.asarray(q, float)
+    dH = []
+    for i in range(2):
+        e = _np.zeros(2)
+        e[i] = step
+        dH.append((ref_two_link_inertia(theta, q + e) - ref_two_link_inertia(theta, q - e)) / (2 * step))
+    C = _np.zeros((2, 2))
+    for k in range(2):
+        for j in range(2):
+            C[k, j] = sum(0.5 * (dH[i][k, j] + dH[j][k, i] - dH[k][i, j]) * qd[i] for i in range(2))
+    return C
+
+
+def ref_two_link_regressor(q, qd, qdd):
+    """Y(q, qd, qdd) by linearity: column j is H(e_j) qdd + C(e_j) qd (exact formula for C)."""
+    Y = _np.zeros((2, 4))
+    for j in range(4):
+        e = _np.zeros(4)
+        e[j] = 1.0
+        h = e[2] * _np.sin(q[1]) - e[3] * _np.cos(q[1])
+        C = _np.array([[-h * qd[1], -h * (qd[0] + qd[1])], [h * qd[0], 0.0]])
+        Y[:, j] = ref_two_link_inertia(e, q) @ qdd + C @ qd
+    return Y
+
+
+def ref_two_link_slotine_li_regressor(q, qd, qr_d, qr_dd):
+    """Y_r by linearity: column j is H(e_j) qr_dd + C(e_j, q, qd) qr_d."""
+    Y = _np.zeros((2, 4))
+    for j in range(4):
+        e = _np.zeros(4)
+        e[j] = 1.0
+        h = e[2] * _np.sin(q[1]) - e[3] * _np.cos(q[1])
+        C = _np.array([[-h * qd[1], -h * (qd[0] + qd[1])], [h * qd[0], 0.0]])
+        Y[:, j] = ref_two_link_inertia(e, q) @ qr_dd + C @ qr_d
+    return Y
+
+
+def ref_two_link_forward_dynamics(theta, q, qd, tau):
+    """qdd = solve(H, tau - C qd)."""
+    h = theta[2] * _np.sin(q[1]) - theta[3] * _np.cos(q[1])
+    C = _np.array([[-h * qd[1], -h * (qd[0] + qd[1])], [h * qd[0], 0.0]])
+    return _np.linalg.solve(ref_two_link_inertia(theta, q), _np.asarray(tau) - C @ qd)
+
+
+def ref_two_link_kinetic_energy(q, qd, me, Ie, m1=1.0, l1=1.0, I1=0.12, lc1=0.5, lce=0.6, delta_e=_math.pi / 6):
+    """Kinetic energy of the physical arm from the link kinematics.
+
+    Link 1: centre of mass at ``lc1 (cos q1, sin q1)``. Link 2 (with its end
+    effector): centre of mass at ``l1 (cos q1, sin q1) + lce (cos a, sin a)``,
+    ``a = q1 + q2 - delta_e``.
+    """
+    q1, q2 = q
+    w1, w2 = qd
+    v1 = lc1 * w1
+    a = q1 + q2 - delta_e
+    vx = -l1 * _np.sin(q1) * w1 - lce * _np.sin(a) * (w1 + w2)
+    vy = l1 * _np.cos(q1) * w1 + lce * _np.cos(a) * (w1 + w2)
+    return 0.5 * (m1 * v1**2 + I1 * w1**2 + me * (vx**2 + vy**2) + Ie * (w1 + w2) ** 2)
+
+
+def ref_single_link_regressor(q, qd, qdd):
+    """[[qdd, qd, sign(qd), sin q]] of the single link."""
+    return _np.array([[qdd[0], qd[0], _np.sign(qd[0]), _np.sin(q[0])]])
+
+
+def ref_single_link_forward_dynamics(theta, q, qd, tau):
+    """(tau - b qd - fc sign(qd) - mgl sin q) / J."""
+    J, b, fc, mgl = theta
+    return _np.array([(tau[0] - b * qd[0] - fc * _np.sign(qd[0]) - mgl * _np.sin(q[0])) / J])
+
+
+def ref_arx_simulate(theta, u, noise, na, nb, delay):
+    """ARX output by transfer functions: y = (B/A) u + (1/A) v, A = [1, a], B = [0]*delay + b."""
+    from scipy.signal import lfilter
+
+    A = _np.concatenate([[1.0], theta[:na]])
+    B = _np.concatenate([_np.zeros(delay), theta[na:]]) if nb else _np.zeros(1)
+    return lfilter(B, A, u) + lfilter([1.0], A, noise)
+
+
+def ref_arx_record(u, y, na, nb, delay, start):
+    """ARX regressor rows phi_k (k = start .. N-1) by zero-padding the record."""
+    pad = na + nb + delay + 1
+    up = _np.concatenate([_np.zeros(pad), u])
+    yp = _np.concatenate([_np.zeros(pad), y])
+    rows = []
+    for k in range(start, len(y)):
+        rows.append([-yp[pad + k - i] for i in range(1, na + 1)] + [up[pad + k - delay - i] for i in range(nb)])
+    return _np.array(rows, dtype=float).reshape(len(y) - start, na + nb)
