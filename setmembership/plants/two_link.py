@@ -271,7 +271,9 @@ def theta_from_physical(me, Ie, *, m1=1.0, l1=1.0, I1=0.12, lc1=0.5, lce=0.6, de
     lce : float, optional
         Distance from joint 2 to the centre of mass of link 2 (default 0.6).
     delta_e : float, optional
-        Angle (radians) of that centre of mass from the link-2 axis (default 30 deg).
+        Angle (radians) of that centre of mass from the link-2 axis (default
+        30 deg), measured towards negative ``q2``: the centre of mass of link 2
+        lies at angle ``q1 + q2 - delta_e``, so ``H12 = th2 + me l1 lce cos(q2 - delta_e)``.
 
     Returns
     -------
