@@ -23,6 +23,7 @@ __all__ = [
     "PRIOR_MIN_INERTIA",
     "PRIOR_BOUND",
     "STANDARD_GRAVITY",
+    "BASE_PARAMETER_RTOL",
 ]
 
 #: Ellipsoid update used when none is named.
@@ -86,3 +87,8 @@ PRIOR_BOUND = 100.0
 
 #: Gravitational acceleration (m/s^2) used by ``SingleLink.theta_from_physical``.
 STANDARD_GRAVITY = 9.80665
+
+#: Base-parameter reduction of ``plants.urdf.URDFArm``: a pivoted-QR diagonal
+#: entry below this fraction of the largest one counts as zero (the column is
+#: a combination of the base columns, or never excited).
+BASE_PARAMETER_RTOL = 1e-8
