@@ -92,3 +92,12 @@ STANDARD_GRAVITY = 9.80665
 #: entry below this fraction of the largest one counts as zero (the column is
 #: a combination of the base columns, or never excited).
 BASE_PARAMETER_RTOL = 1e-8
+
+#: Closed-loop simulation (``setmembership.simulate``): a state component
+#: (``|q|`` rad, ``|qd|`` rad/s, actuator torque) beyond this, or a non-finite
+#: one, stops the simulation as a blow-up.
+SIM_MAX_STATE = 1e4
+
+#: Closed-loop simulation: a commanded torque beyond this (or non-finite) stops
+#: the simulation as a blow-up.
+SIM_MAX_TORQUE = 1e8
