@@ -24,6 +24,8 @@ __all__ = [
     "PRIOR_BOUND",
     "STANDARD_GRAVITY",
     "BASE_PARAMETER_RTOL",
+    "SIM_MAX_STATE",
+    "SIM_MAX_TORQUE",
 ]
 
 #: Ellipsoid update used when none is named.
