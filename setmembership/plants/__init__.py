@@ -6,6 +6,10 @@ n_params``) and a measured output ``y`` with ``y = Phi theta + v``, ``|v| <= bou
 
     Phi, y = plant.measurement(*sample)
     estimator.update(Phi, y, bound)
+
+``URDFArm`` (n-link arms from a URDF, :mod:`setmembership.plants.urdf`) needs the
+optional ``pin`` package (extra ``robots``); it is imported on first access of
+``setmembership.plants.URDFArm`` and is not part of ``__all__``.
 """
 
 from .arx import ARXModel, arx_record_into, arx_regressor_into, arx_simulate_into
@@ -54,3 +58,11 @@ __all__ = [
     "arx_record_into",
     "arx_simulate_into",
 ]
+
+
+def __getattr__(name):
+    if name == "URDFArm":
+        from .urdf import URDFArm
+
+        return URDFArm
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

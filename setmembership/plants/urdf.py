@@ -1,0 +1,242 @@
+"""n-link arms from a URDF description, through Pinocchio (optional extra ``robots``).
+
+Requires the ``pin`` package (``pip install setmembership[robots]``); importing
+this module without it raises ``ImportError`` with that hint.
+
+Pinocchio's joint-torque regressor ``W(q, qd, qdd)`` (``nv x 10 n_bodies``) is
+linear in the *standard* inertial parameters of every body (mass, first
+moments, inertia tensor about the joint frame): ``tau = W pi``. Many columns of
+``W`` are zero or linearly dependent for every motion, so ``pi`` is not
+identifiable; an estimator fed with ``W`` would never shrink along those
+directions. :class:`URDFArm` therefore works with the *base parameters*:
+
+1. stack ``W`` at ``n_samples`` random states into ``W_s``;
+2. QR with column pivoting, ``W_s P = Q R``; the numerical rank ``r`` is the
+   number of ``|R_ii| > rank_rtol |R_00|``;
+3. base columns ``b = P[:r]``, dependent columns ``d = P[r:]`` with
+   ``W_d = W_b K``, ``K = R_11^{-1} R_12`` (least squares);
+4. ``theta = pi_b + K pi_d`` (``r`` base parameters) and ``Y = W_b``, so that
+   ``Y theta = W pi = tau`` for every motion.
+
+The arm is then a :class:`~setmembership.plants.base.MechanicalPlant` with
+``n_params = r``.
+"""
+
+import numpy as np
+import scipy.linalg
+
+from .. import config
+from .._validation import as_float_array, as_matrix, as_vector
+
+try:
+    import pinocchio as _pin
+except ImportError as exc:  # pragma: no cover - depends on the environment
+    raise ImportError(
+        "setmembership.plants.urdf needs Pinocchio: pip install pin (or setmembership[robots])"
+    ) from exc
+
+__all__ = ["URDFArm"]
+
+
+class URDFArm:
+    """A rigid-body arm built from a URDF, with its base-parameter regressor.
+
+    Use :meth:`from_urdf_string` or :meth:`from_urdf_file`; the constructor
+    takes a Pinocchio ``Model``.
+
+    Parameters
+    ----------
+    model : pinocchio.Model
+        The kinematic tree with its inertial parameters (the "true" plant).
+    gravity : array_like, shape (3,), optional
+        Linear gravity in the base frame (default: the model's, Pinocchio's
+        default is ``[0, 0, -9.81]``). Gravity enters the regressor.
+    reduce : bool, optional
+        Work with the base parameters (default). With ``False``, ``theta`` is
+        the full standard-parameter vector ``pi`` (10 per body) and the
+        regressor is Pinocchio's, unidentifiable directions included.
+    n_samples : int, optional
+        Random states stacked for the rank-revealing QR.
+    rank_rtol : float, optional
+        Relative threshold on the diagonal of ``R`` (default
+        ``config.BASE_PARAMETER_RTOL``).
+    seed : int, optional
+        Seed of the random states (the reduction is deterministic).
+
+    Attributes
+    ----------
+    n_params : int
+        Number of base parameters ``r`` (or ``10 n_bodies`` without reduction).
+    n_outputs, n_dof : int
+        ``model.nv``.
+    nq : int
+        Length of ``q`` (``model.nq``; differs from ``nv`` for continuous joints).
+    theta : ndarray, shape (n_params,)
+        The base parameters of ``model``.
+    base_columns : ndarray of int, shape (r,)
+        Columns of Pinocchio's regressor kept as the base regressor.
+    dependent_columns : ndarray of int
+        The others.
+    K : ndarray, shape (r, len(dependent_columns))
+        ``theta = pi[base_columns] + K pi[dependent_columns]``.
+    """
+
+    def __init__(self, model, *, gravity=None, reduce=True, n_samples=60, rank_rtol=None, seed=0):
+        self.model = model.copy()
+        if gravity is not None:
+            grav = self.model.gravity
+            grav.linear = as_vector(gravity, "gravity", 3)
+            self.model.gravity = grav
+        self.data = self.model.createData()
+        self.nq = int(self.model.nq)
+        self.n_dof = self.n_outputs = int(self.model.nv)
+        rtol = config.BASE_PARAMETER_RTOL if rank_rtol is None else float(as_float_array(rank_rtol, "rank_rtol", ndim=0))
+        if not rtol > 0:
+            raise ValueError(f"rank_rtol must be > 0, got {rtol}")
+        self.full_theta = np.concatenate(
+            [np.asarray(self.model.inertias[i].toDynamicParameters(), float) for i in range(1, self.model.njoints)]
+        )
+        n_full = self.full_theta.shape[0]
+        if not reduce:
+            self.base_columns = np.arange(n_full)
+            self.dependent_columns = np.arange(0)
+            self.K = np.zeros((n_full, 0))
+        else:
+            rng = np.random.default_rng(seed)
+            rows = []
+            lo = np.maximum(self.model.lowerPositionLimit, -np.pi)
+            hi = np.minimum(self.model.upperPositionLimit, np.pi)
+            for _ in range(int(n_samples)):
+                q = _pin.randomConfiguration(self.model, lo, hi)
+                qd = rng.normal(size=self.n_dof)
+                qdd = rng.normal(size=self.n_dof)
+                rows.append(_pin.computeJointTorqueRegressor(self.model, self.data, q, qd, qdd))
+            W = np.vstack(rows)
+            _, R, perm = scipy.linalg.qr(W, mode="economic", pivoting=True)
+            diag = np.abs(np.diag(R))
+            r = int(np.sum(diag > rtol * diag[0])) if diag.size and diag[0] > 0 else 0
+            if r == 0:
+                raise ValueError("the URDF gives a regressor that is identically zero")
+            self.base_columns = np.sort(perm[:r])
+            self.dependent_columns = np.sort(perm[r:])
+            Wb, Wd = W[:, self.base_columns], W[:, self.dependent_columns]
+            self.K = np.linalg.lstsq(Wb, Wd, rcond=None)[0] if Wd.shape[1] else np.zeros((r, 0))
+        self.n_params = int(self.base_columns.shape[0])
+        self.theta = self.base_parameters(self.full_theta)
+
+    # -- construction -------------------------------------------------------
+
+    @classmethod
+    def from_urdf_string(cls, xml, **kwargs):
+        """Build from a URDF document held in a string (keywords as for the constructor)."""
+        if not isinstance(xml, str):
+            raise ValueError(f"xml must be a str, got {type(xml).__name__}")
+        try:
+            model = _pin.buildModelFromXML(xml)
+        except Exception as exc:  # pinocchio raises ValueError/RuntimeError variants
+            raise ValueError(f"xml is not a valid URDF: {exc}") from None
+        return cls(model, **kwargs)
+
+    @classmethod
+    def from_urdf_file(cls, path, **kwargs):
+        """Build from a URDF file (keywords as for the constructor)."""
+        try:
+            model = _pin.buildModelFromUrdf(str(path))
+        except Exception as exc:
+            raise ValueError(f"path does not hold a valid URDF: {exc}") from None
+        return cls(model, **kwargs)
+
+    def __repr__(self):
+        return f"URDFArm(name={self.model.name!r}, n_dof={self.n_dof}, n_params={self.n_params})"
+
+    # -- parameters ---------------------------------------------------------
+
+    def base_parameters(self, full_theta):
+        """Base parameters ``pi_b + K pi_d`` of a full standard-parameter vector.
+
+        Parameters
+        ----------
+        full_theta : array_like, shape (10 n_bodies,)
+            Pinocchio's dynamic parameters, body by body
+            ``[m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz]``.
+
+        Returns
+        -------
+        ndarray, shape (n_params,)
+        """
+        pi = as_vector(full_theta, "full_theta", self.full_theta.shape[0])
+        return pi[self.base_columns] + self.K @ pi[self.dependent_columns]
+
+    # -- dynamics -----------------------------------------------------------
+
+    def _state(self, q, qd):
+        return as_vector(q, "q", self.nq), as_vector(qd, "qd", self.n_dof)
+
+    def full_regressor(self, q, qd, qdd):
+        """Pinocchio's joint-torque regressor ``W``, shape (n_dof, 10 n_bodies)."""
+        q, qd = self._state(q, qd)
+        qdd = as_vector(qdd, "qdd", self.n_dof)
+        return np.array(_pin.computeJointTorqueRegressor(self.model, self.data, q, qd, qdd))
+
+    def regressor(self, q, qd, qdd):
+        """Base regressor ``Y`` (shape (n_dof, n_params)) with ``Y theta = tau``."""
+        return np.ascontiguousarray(self.full_regressor(q, qd, qdd)[:, self.base_columns])
+
+    def inverse_dynamics(self, theta, q, qd, qdd):
+        """Torque ``tau = Y(q, qd, qdd) theta``, shape (n_dof,)."""
+        th = as_vector(theta, "theta", self.n_params)
+        return self.regressor(q, qd, qdd) @ th
+
+    def inertia(self, theta, q):
+        """Joint-space inertia ``H(theta, q)`` from the regressor (columns ``Y(q, 0, e_j) theta - Y(q, 0, 0) theta``)."""
+        th = as_vector(theta, "theta", self.n_params)
+        q = as_vector(q, "q", self.nq)
+        zero = np.zeros(self.n_dof)
+        g = self.regressor(q, zero, zero) @ th
+        H = np.empty((self.n_dof, self.n_dof))
+        for j in range(self.n_dof):
+            e = np.zeros(self.n_dof)
+            e[j] = 1.0
+            H[:, j] = self.regressor(q, zero, e) @ th - g
+        return 0.5 * (H + H.T)
+
+    def forward_dynamics(self, theta, q, qd, tau):
+        """Joint acceleration for parameter ``theta``: ``H^-1 (tau - n(theta, q, qd))``.
+
+        Works for any base-parameter vector (not only the URDF's): ``H`` and the
+        bias ``n = Y(q, qd, 0) theta`` are built from the regressor.
+
+        Raises
+        ------
+        ValueError
+            Bad input, or ``H(theta, q)`` not positive definite.
+        """
+        th = as_vector(theta, "theta", self.n_params)
+        q, qd = self._state(q, qd)
+        tau = as_vector(tau, "tau", self.n_dof)
+        H = self.inertia(th, q)
+        bias = self.regressor(q, qd, np.zeros(self.n_dof)) @ th
+        try:
+            cho = scipy.linalg.cho_factor(H)
+        except np.linalg.LinAlgError:
+            raise ValueError(f"theta gives an inertia matrix that is not positive definite at q = {q.tolist()}") from None
+        return scipy.linalg.cho_solve(cho, tau - bias)
+
+    # -- protocol -----------------------------------------------------------
+
+    def measurement(self, q, qd, qdd, tau):
+        """One sample as strips: ``(regressor(q, qd, qdd), tau)``."""
+        Phi = self.regressor(q, qd, qdd)
+        return Phi, as_vector(tau, "tau", self.n_dof).copy()
+
+    def record(self, q, qd, qdd, tau):
+        """A whole record (arrays of shape (N, nq) / (N, n_dof)); rows stacked sample by sample."""
+        q = as_matrix(q, "q", (None, self.nq))
+        n = q.shape[0]
+        qd = as_matrix(qd, "qd", (n, self.n_dof))
+        qdd = as_matrix(qdd, "qdd", (n, self.n_dof))
+        tau = as_matrix(tau, "tau", (n, self.n_dof))
+        Phi = np.empty((n * self.n_dof, self.n_params))
+        for k in range(n):
+            Phi[k * self.n_dof : (k + 1) * self.n_dof] = self.regressor(q[k], qd[k], qdd[k])
+        return Phi, tau.reshape(-1).copy()
