@@ -1,0 +1,940 @@
+r"""The exact unfalsified set: a prior polytope intersected with every data strip.
+
+For the model :math:`y_k = \varphi_k^\top \theta + v_k`, :math:`|v_k| \le \gamma_k`, each
+sample defines the strip
+
+.. math::
+
+    S_k = \{\theta : y_k - \gamma_k \le \varphi_k^\top \theta \le y_k + \gamma_k\},
+
+and the set of parameters not falsified by the data is the convex polytope
+:math:`\Theta_k = \Theta_0 \cap S_1 \cap \dots \cap S_k`. :class:`PolytopeEstimator` keeps
+it exactly (every inequality, in preallocated arrays that grow by doubling) and answers
+questions about it with linear programs solved by HiGHS through
+:func:`scipy.optimize.linprog`.
+
+Two different points are both called "Chebyshev centre" in the literature:
+
+* :meth:`PolytopeEstimator.chebyshev_center` -- the centre of the largest *inscribed*
+  Euclidean ball (a linear program; the point of the seed paper);
+* :meth:`PolytopeEstimator.minimax_center` -- the estimation-theoretic Chebyshev centre,
+  the centre of the smallest *enclosing* ball, i.e. the worst-case optimal estimate. In
+  the infinity norm it is the midpoint of the interval hull (tight per-axis bounds).
+"""
+
+import time
+
+import numpy as np
+from scipy.optimize import linprog
+
+from .. import config
+from .._validation import as_float_array, as_matrix, as_vector, first_bad_row
+from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
+
+__all__ = ["PolytopeEstimator"]
+
+_INITIAL_CAPACITY = 64
+_EPS = np.finfo(float).eps
+
+
+def _as_scalar(x, name, positive=False):
+    """A finite Python float from a 0-d value (no silent reshaping of arrays)."""
+    try:
+        arr = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} cannot be converted to a float: {exc}") from None
+    if arr.ndim != 0:
+        raise ValueError(f"{name} must be a scalar when phi is 1-D, got shape {arr.shape}")
+    val = float(arr)
+    if not np.isfinite(val):
+        raise ValueError(f"{name} must be finite (no NaN or inf); found {val}")
+    if positive and not val > 0:
+        raise ValueError(f"{name} must be strictly positive; found {val}")
+    return val
+
+
+def _ndim(x, name):
+    """Number of dimensions of a user value, or ``ValueError`` if it is not array-like."""
+    try:
+        return int(np.ndim(x))
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} cannot be converted to a float array: {exc}") from None
+
+
+def _row_norms(P):
+    """Euclidean norms of the rows of ``P``, without underflow or overflow."""
+    s = np.abs(P).max(axis=1) if P.shape[1] else np.zeros(P.shape[0])
+    safe = np.where(s > 0, s, 1.0)
+    return s * np.sqrt(((P / safe[:, None]) ** 2).sum(axis=1))
+
+
+def _prior_description(prior):
+    """``(A, b, box_lower, box_upper)`` of a prior set; the box is ``None`` for a polytope."""
+    if hasattr(prior, "lower") and hasattr(prior, "upper"):
+        lower = as_vector(prior.lower, "prior.lower")
+        upper = as_vector(prior.upper, "prior.upper", lower.shape[0])
+        if lower.shape[0] == 0:
+            raise ValueError("prior must have at least one dimension")
+        if not (lower <= upper).all():
+            raise ValueError("prior.lower must not exceed prior.upper")
+        n = lower.shape[0]
+        A = np.vstack([np.eye(n), -np.eye(n)])
+        b = np.concatenate([upper, -lower])
+        return A, b, lower.copy(), upper.copy()
+    if hasattr(prior, "as_polytope"):
+        prior = prior.as_polytope()
+    if hasattr(prior, "A") and hasattr(prior, "b"):
+        A = as_matrix(prior.A, "prior.A")
+        if A.shape[1] == 0 or A.shape[0] == 0:
+            raise ValueError(f"prior.A must have at least one row and one column, got shape {A.shape}")
+        b = as_vector(prior.b, "prior.b", A.shape[0])
+        if not (np.abs(A).sum(axis=1) > 0).all():
+            raise ValueError("prior.A must not have a zero row")
+        return A.copy(), b.copy(), None, None
+    raise ValueError("prior must be a Box (lower, upper) or a Polytope (A, b)")
+
+
+def _lp_options():
+    """HiGHS feasibility tolerances shared with :mod:`setmembership.sets`."""
+    tol = getattr(config, "LP_SOLVER_TOL", 1e-10)
+    return {"primal_feasibility_tolerance": tol, "dual_feasibility_tolerance": tol}
+
+
+def _record(kind, t0, results, n_constraints, status):
+    return {
+        "kind": kind,
+        "wall_s": time.perf_counter() - t0,
+        "iterations": int(sum(int(getattr(r, "nit", 0) or 0) for r in results)),
+        "n_lps": len(results),
+        "n_constraints": int(n_constraints),
+        "status": status,
+    }
+
+
+class PolytopeEstimator:
+    r"""Exact set-membership estimator: prior :math:`\cap` all strips, with LP centres.
+
+    Parameters
+    ----------
+    prior : Box or Polytope
+        The prior set :math:`\Theta_0`. Anything with ``lower``/``upper`` is treated as a
+        box (closed-form extents); anything with ``as_polytope()`` or ``A``/``b`` as the
+        polytope :math:`\{\theta : A\theta \le b\}`. It must be bounded and non-empty.
+    on_inconsistent : {"raise", "status", "reset"}
+        What to do with a strip that misses the current set (see :meth:`update`).
+    exact_status : bool
+        Decide ``Status.NO_INFORMATION`` exactly with two LPs per strip (the extent of
+        the set along ``phi``) instead of the cheap closed-form test only.
+    inflation : float
+        Floating-point safety margin: each strip is stored as
+        :math:`|y - \varphi^\top\theta| \le \gamma + \text{inflation}\,(|y| + \gamma)`.
+        Data generated with noise exactly at :math:`\pm\gamma` put the truth on the
+        boundary, where rounding in ``y`` alone can put it an ulp outside; the margin
+        (default ``config.SAFETY_INFLATION``, far below any practical effect) keeps
+        "truth inside" true in floating point. ``0`` stores the strips as given.
+
+    Notes
+    -----
+    **Storage.** Strips are kept as rows ``phi`` and two sides ``lo = y - bound``,
+    ``hi = y + bound`` in arrays whose capacity doubles when full, so an update costs
+    O(n) amortised and never copies the history. :attr:`A`, :attr:`b` assemble the
+    half-space description (prior rows, then ``phi' th <= hi`` and ``-phi' th <= -lo``
+    for every stored strip) on request. :meth:`prune` may drop single sides.
+
+    ``n_solves`` counts the LPs solved (a diagnostic: it is not rolled back).
+
+    **Statuses** (per strip, in order; exact up to the LP tolerance described below):
+
+    * ``NO_INFORMATION`` -- the strip contains a known outer box of the set (the prior's
+      interval hull, or the last computed :meth:`interval_hull`), tested in closed form
+      in O(n): :math:`y-\gamma \le \min_{\theta\in B}\varphi^\top\theta` and
+      :math:`\max_{\theta\in B}\varphi^\top\theta \le y+\gamma`. Such a strip provably
+      changes nothing and is *not stored*. A strip that contains the set but not the box
+      is reported ``UPDATED`` (stored, harmless) unless ``exact_status=True``, which
+      adds two LPs (certified extents of the set along ``phi``).
+    * ``UPDATED`` -- the set is non-empty after the strip. Decided in O(n) when the
+      strip contains the *witness*, a point known to lie in the set (initially the
+      prior's Chebyshev centre, later the centre of the last feasibility LP); otherwise
+      by one Chebyshev LP, whose centre becomes the new witness.
+    * ``INCONSISTENT`` -- the Chebyshev LP with the strip gives an inscribed radius
+      :math:`r^* < -\tau(1+\|\theta^*\|_\infty)` with ``tau = config.LP_FEASIBILITY_TOL``
+      (radius in parameter units, rows normalised): every parameter is falsified by more
+      than the solver's tolerance. A set that is empty by less than that is treated as
+      a degenerate, non-empty set, so data that are consistent (noise exactly at
+      :math:`\pm\gamma` included) are never declared inconsistent.
+    * ``RESET`` -- policy ``"reset"``: data discarded, back to the prior, then the strip
+      applied.
+    """
+
+    def __init__(self, prior, on_inconsistent=config.DEFAULT_ON_INCONSISTENT, exact_status=False,
+                 inflation=config.SAFETY_INFLATION):
+        if on_inconsistent not in INCONSISTENCY_POLICIES:
+            raise ValueError(f"on_inconsistent must be one of {INCONSISTENCY_POLICIES}, got {on_inconsistent!r}")
+        inflation = float(inflation) if np.ndim(inflation) == 0 else np.nan
+        if not (np.isfinite(inflation) and 0.0 <= inflation < 1e-3):
+            raise ValueError("inflation must be a float in [0, 1e-3)")
+        self.inflation = inflation
+        A0, b0, lower, upper = _prior_description(prior)
+        self.on_inconsistent = on_inconsistent
+        self.exact_status = bool(exact_status)
+        self._n = A0.shape[1]
+        self._prior_A = A0
+        self._prior_b = b0
+        self._prior_is_box = lower is not None
+        self.last_solve = {}
+        self.n_solves = 0
+        if lower is not None:
+            self._prior_lower, self._prior_upper = lower, upper
+            self._prior_center = 0.5 * (lower + upper)
+            self._prior_radius = float(0.5 * (upper - lower).min())
+        else:
+            self._init_polytope_prior()
+        self._cap = _INITIAL_CAPACITY
+        self._phi = np.zeros((self._cap, self._n))
+        self._lo = np.zeros(self._cap)
+        self._hi = np.zeros(self._cap)
+        self._nrm = np.zeros(self._cap)
+        self._set_prior_state()
+
+    # ------------------------------------------------------------------ state
+    def _init_polytope_prior(self):
+        A0, b0 = self._prior_A, self._prior_b
+        self._prior_nrm = _row_norms(A0)
+        An, bn = A0 / self._prior_nrm[:, None], b0 / self._prior_nrm
+        n = self._n
+        res = linprog(np.r_[np.zeros(n), -1.0], A_ub=np.hstack([An, np.ones((len(bn), 1))]), b_ub=bn,
+                      bounds=[(None, None)] * (n + 1), method="highs", options=_lp_options())
+        if res.status == 3:
+            raise ValueError("prior must be bounded")
+        if res.status != 0:
+            raise ValueError(f"prior: Chebyshev LP failed ({res.message})")
+        x, r = res.x[:n], res.x[n]
+        if r < -config.LP_FEASIBILITY_TOL * (1.0 + np.abs(x).max()):
+            raise ValueError("prior is empty")
+        lower, upper = np.empty(n), np.empty(n)
+        for j in range(n):
+            for sign, out in ((1.0, lower), (-1.0, upper)):
+                c = np.zeros(n)
+                c[j] = sign
+                rj = linprog(c, A_ub=An, b_ub=bn, bounds=[(None, None)] * n, method="highs", options=_lp_options())
+                if rj.status == 3:
+                    raise ValueError("prior must be bounded")
+                if rj.status != 0:
+                    raise ValueError(f"prior: interval-hull LP failed ({rj.message})")
+                out[j] = rj.x[j]
+        pad = 1e-9 * (1.0 + np.maximum(np.abs(lower), np.abs(upper)))
+        self._prior_lower, self._prior_upper = lower - pad, upper + pad
+        self._prior_center = x.copy()
+        self._prior_radius = max(float(r), 0.0)
+
+    def _set_prior_state(self):
+        self._A0 = self._prior_A.copy()
+        self._b0 = self._prior_b.copy()
+        self._nrm0 = _row_norms(self._A0)
+        self._m = 0
+        self._outer_lower = self._prior_lower.copy()
+        self._outer_upper = self._prior_upper.copy()
+        self._witness = self._prior_center.copy()
+        self._center = None            # cached Chebyshev centre of the current set
+        self._radius = None
+        self._reference = None         # last tie-broken centre (default tie-break reference)
+
+    def _snapshot(self):
+        return (self._m, self._cap, self._phi, self._lo, self._hi, self._nrm, self._A0, self._b0, self._nrm0,
+                self._witness, self._center, self._radius, self._reference,
+                self._outer_lower, self._outer_upper)
+
+    def _restore(self, snap):
+        (self._m, self._cap, self._phi, self._lo, self._hi, self._nrm, self._A0, self._b0, self._nrm0,
+         self._witness, self._center, self._radius, self._reference,
+         self._outer_lower, self._outer_upper) = snap
+
+    def _ensure_capacity(self, extra):
+        need = self._m + extra
+        if need <= self._cap:
+            return
+        cap = self._cap
+        while cap < need:
+            cap *= 2
+        m = self._m
+        phi = np.zeros((cap, self._n))
+        phi[:m] = self._phi[:m]
+        lo, hi, nrm = np.zeros(cap), np.zeros(cap), np.zeros(cap)
+        lo[:m], hi[:m], nrm[:m] = self._lo[:m], self._hi[:m], self._nrm[:m]
+        self._phi, self._lo, self._hi, self._nrm, self._cap = phi, lo, hi, nrm, cap
+
+    def reset(self):
+        """Discard all data: back to the prior (the state of a new estimator)."""
+        self._set_prior_state()
+
+    def copy(self):
+        """An independent deep copy (arrays copied, settings shared by value)."""
+        new = object.__new__(PolytopeEstimator)
+        for key, val in self.__dict__.items():
+            if isinstance(val, np.ndarray):
+                val = val.copy()
+            elif isinstance(val, dict):
+                val = dict(val)
+            new.__dict__[key] = val
+        return new
+
+    # ----------------------------------------------------------- properties
+    @property
+    def n_params(self):
+        """Dimension ``n`` of the parameter vector."""
+        return self._n
+
+    @property
+    def n_strips(self):
+        """Number of stored strips (strips reported NO_INFORMATION are not stored)."""
+        return self._m
+
+    @property
+    def n_constraints(self):
+        """Number of half-spaces in :attr:`A` (prior rows + up to 2 per strip)."""
+        m = self._m
+        return int(self._A0.shape[0] + np.isfinite(self._hi[:m]).sum() + np.isfinite(self._lo[:m]).sum())
+
+    @property
+    def A(self):
+        """Half-space matrix of the current set, shape ``(n_constraints, n)`` (a new array)."""
+        return self._halfspaces()[0]
+
+    @property
+    def b(self):
+        """Right-hand side of the current set, shape ``(n_constraints,)`` (a new array)."""
+        return self._halfspaces()[1]
+
+    @property
+    def strips(self):
+        """``(phi, lo, hi)`` copies of the stored strips (``lo``/``hi`` may be -inf/+inf after pruning)."""
+        m = self._m
+        return self._phi[:m].copy(), self._lo[:m].copy(), self._hi[:m].copy()
+
+    @property
+    def center(self):
+        """The last Chebyshev centre (largest inscribed ball), computed lazily."""
+        if self._center is None:
+            self.chebyshev_center()
+        return self._center.copy()
+
+    @property
+    def witness(self):
+        """A point known to lie in the current set (copy), or ``None``."""
+        return None if self._witness is None else self._witness.copy()
+
+    def _halfspaces(self, m=None, normalise=False):
+        """``(A, b)`` of prior rows + finite strip sides of the first ``m`` strips."""
+        m = self._m if m is None else m
+        phi, lo, hi, nrm = self._phi[:m], self._lo[:m], self._hi[:m], self._nrm[:m]
+        up, dn = np.isfinite(hi), np.isfinite(lo)
+        A = np.concatenate([self._A0, phi[up], -phi[dn]])
+        b = np.concatenate([self._b0, hi[up], -lo[dn]])
+        if normalise:
+            nr = np.concatenate([self._nrm0, nrm[up], nrm[dn]])
+            A = A / nr[:, None]
+            b = b / nr
+        return A, b
+
+    # ------------------------------------------------------------------- LPs
+    def _cheb_lp(self, m=None):
+        """Stage-1 Chebyshev LP over the first ``m`` strips: ``(x, r, res, n_rows)``."""
+        An, bn = self._halfspaces(m, normalise=True)
+        n = self._n
+        res = linprog(np.r_[np.zeros(n), -1.0], A_ub=np.hstack([An, np.ones((An.shape[0], 1))]), b_ub=bn,
+                      bounds=[(None, None)] * (n + 1), method="highs", options=_lp_options())
+        self.n_solves += 1
+        if res.status != 0 or res.x is None:
+            raise RuntimeError(f"Chebyshev LP failed: {res.message}")
+        return res.x[:n].copy(), float(res.x[n]), res, An, bn
+
+    def _empty_tol(self, x):
+        return config.LP_FEASIBILITY_TOL * (1.0 + float(np.abs(x).max()))
+
+    def _verifies(self, x, m=None):
+        """True when ``x`` satisfies every constraint exactly (in floating point)."""
+        m = self._m if m is None else m
+        if not (self._A0 @ x <= self._b0).all():
+            return False
+        v = self._phi[:m] @ x
+        return bool(((v <= self._hi[:m]) & (v >= self._lo[:m])).all())
+
+    def _max_certified(self, c, An, bn):
+        """Certified upper bound of ``max c'x`` over ``{An x <= bn}`` and the LP maximiser.
+
+        From the LP dual ``lam >= 0``: ``c'x <= lam'bn - rho'x`` with
+        ``rho = An'lam - c`` for every feasible ``x``, and the last term is bounded over
+        the known outer box. Returns ``(bound, x, res)``; ``bound = inf`` if unbounded.
+        """
+        res = linprog(-c, A_ub=An, b_ub=bn, bounds=[(None, None)] * self._n, method="highs", options=_lp_options())
+        self.n_solves += 1
+        if res.status == 3:
+            return np.inf, None, res
+        if res.status != 0 or res.x is None:
+            raise RuntimeError(f"support LP failed: {res.message}")
+        lam = np.maximum(-res.ineqlin.marginals, 0.0)
+        rho = An.T @ lam - c
+        L, U = self._outer_lower, self._outer_upper
+        slack = np.maximum(-rho * L, -rho * U).sum()
+        bound = float(lam @ bn + slack)
+        bound += 8 * _EPS * float(np.abs(lam) @ np.abs(bn) + np.abs(rho) @ np.maximum(np.abs(L), np.abs(U))
+                                  + abs(bound))
+        return bound, res.x, res
+
+    def chebyshev_center(self, reference=None):
+        r"""Centre and radius of the largest inscribed ball, with a deterministic tie-break.
+
+        Stage 1 (SPEC section 3, rows normalised by their norms):
+
+        .. math::
+
+            r^* = \max_{\theta, r}\; r \quad\text{s.t.}\quad
+            a_i^\top\theta + r\,\|a_i\|_2 \le b_i \ \ \forall i.
+
+        Stage 2 (tie-break; with few strips the maximiser is far from unique and a
+        solver may return a point at the prior's boundary): among centres with
+        :math:`r \ge r^* - \text{LP\_TIE\_RTOL}\,|r^*|`, the one closest to
+        ``reference`` in the **L1 norm** (auxiliary variables :math:`t \ge \pm(\theta - \theta_{ref})`,
+        minimise :math:`\sum_j t_j`). Both stages are LPs solved by HiGHS, so the result
+        is deterministic. This is the centre of the largest *inscribed* ball; for the
+        worst-case optimal estimate (smallest *enclosing* ball) see :meth:`minimax_center`.
+
+        Parameters
+        ----------
+        reference : array_like of shape (n,), optional
+            Tie-break target. Default: the previous tie-broken centre, else the prior's
+            centre.
+
+        Returns
+        -------
+        center : ndarray of shape (n,)
+            Always a point of the set (within the LP tolerance), also when the set is
+            degenerate.
+        radius : float
+            Inscribed radius at ``center`` (>= 0); 0 for a degenerate (flat) set, which
+            is then flagged by ``last_solve["status"] == "degenerate"``.
+
+        Raises
+        ------
+        InconsistentDataError
+            If the set is empty (cannot happen through :meth:`update`, whose policies
+            keep the set non-empty).
+        """
+        n = self._n
+        if reference is None:
+            ref = self._reference if self._reference is not None else self._prior_center
+        else:
+            ref = as_vector(reference, "reference", n)
+        t0 = time.perf_counter()
+        x1, r1, res1, An, bn = self._cheb_lp()
+        K = An.shape[0]
+        if r1 < -self._empty_tol(x1):
+            self.last_solve = _record("chebyshev", t0, [res1], K, "infeasible")
+            raise InconsistentDataError(f"the feasible set is empty (inscribed radius {r1:.3g})",
+                                        row=-1, residual=float("nan"), bound=float("nan"))
+        r_min = r1 - config.LP_TIE_RTOL * abs(r1)
+        # variables (theta, r, t)
+        A2 = np.zeros((K + 1 + 2 * n, 2 * n + 1))
+        A2[:K, :n] = An
+        A2[:K, n] = 1.0
+        A2[K, n] = -1.0
+        I = np.eye(n)
+        A2[K + 1:K + 1 + n, :n] = I
+        A2[K + 1:K + 1 + n, n + 1:] = -I
+        A2[K + 1 + n:, :n] = -I
+        A2[K + 1 + n:, n + 1:] = -I
+        b2 = np.concatenate([bn, [-r_min], ref, -ref])
+        c2 = np.r_[np.zeros(n + 1), np.ones(n)]
+        res2 = linprog(c2, A_ub=A2, b_ub=b2, bounds=[(None, None)] * (n + 1) + [(0, None)] * n, method="highs", options=_lp_options())
+        self.n_solves += 1
+        results = [res1, res2]
+        if res2.status == 0 and res2.x is not None:
+            x = res2.x[:n].copy()
+        else:  # numerical trouble in the tie-break: keep the stage-1 optimum
+            x = x1
+        slack = bn - An @ x
+        radius = float(slack.min())
+        degenerate = r1 <= self._empty_tol(x1)
+        self.last_solve = _record("chebyshev", t0, results, K, "degenerate" if degenerate else "optimal")
+        self.last_solve["radius_lp"] = r1
+        radius = max(radius, 0.0)
+        self._center, self._radius = x, radius
+        self._reference = x.copy()
+        if self._verifies(x):
+            self._witness = x.copy()
+        return x.copy(), radius
+
+    def interval_hull(self):
+        r"""Tight per-axis bounds of the set: ``2n`` LPs, results certified by LP duality.
+
+        Each bound is :math:`\max_{\theta \in \Theta} \pm\theta_j`, returned as the dual
+        bound (see ``_max_certified``), so ``lower <= theta <= upper`` holds for every
+        point of the set, not only up to the solver's tolerance. The hull is remembered
+        as an outer box for the cheap NO_INFORMATION test of later strips.
+
+        Returns
+        -------
+        lower, upper : ndarray of shape (n,)
+        """
+        n = self._n
+        t0 = time.perf_counter()
+        An, bn = self._halfspaces(normalise=True)
+        lower, upper = np.empty(n), np.empty(n)
+        results = []
+        for j in range(n):
+            e = np.zeros(n)
+            e[j] = 1.0
+            hi, _, r1 = self._max_certified(e, An, bn)
+            lo, _, r2 = self._max_certified(-e, An, bn)
+            results += [r1, r2]
+            upper[j], lower[j] = hi, -lo
+        gap = lower - upper
+        if (gap > self._empty_tol(np.maximum(np.abs(lower), np.abs(upper)))).any():
+            self.last_solve = _record("interval_hull", t0, results, An.shape[0], "infeasible")
+            raise InconsistentDataError("the feasible set is empty", row=-1)
+        status = "optimal"
+        if (gap > 0).any():  # empty by less than the tolerance: a degenerate set, keep both bounds
+            lower, upper = np.minimum(lower, upper), np.maximum(lower, upper)
+            status = "degenerate"
+        self.last_solve = _record("interval_hull", t0, results, An.shape[0], status)
+        self._outer_lower = np.maximum(self._outer_lower, lower)
+        self._outer_upper = np.minimum(self._outer_upper, upper)
+        return lower, upper
+
+    def minimax_center(self):
+        r"""The estimation-theoretic Chebyshev centre in the infinity norm: midpoint of the interval hull.
+
+        The point :math:`c_j = (\underline\theta_j + \overline\theta_j)/2` minimises the
+        worst-case error :math:`\max_{\theta\in\Theta}|\theta_j - c_j|` of every
+        coordinate at once, hence the worst-case infinity-norm error: it is a centre of
+        the smallest *enclosing* infinity-norm ball (the worst-case optimal estimate).
+        Not to be confused with :meth:`chebyshev_center`, the centre of the largest
+        *inscribed* Euclidean ball. Costs ``2n`` LPs.
+
+        Returns
+        -------
+        center : ndarray of shape (n,)
+        """
+        lower, upper = self.interval_hull()
+        return 0.5 * (lower + upper)
+
+    def contains(self, theta, tol=config.CONTAINS_TOL):
+        r"""Whether ``theta`` satisfies every constraint up to a relative tolerance.
+
+        Row ``a'x <= b`` of :attr:`A`, :attr:`b` passes when
+        :math:`a^\top x - b \le \text{tol}\cdot\max(\|a\|_2, |b|, \sum_j|a_j x_j|)`
+        (the rule of :meth:`setmembership.sets.Polytope.contains`).
+
+        Parameters
+        ----------
+        theta : array_like of shape (n,)
+        tol : float
+            Relative tolerance (>= 0).
+
+        Returns
+        -------
+        bool
+        """
+        x = as_vector(theta, "theta", self._n)
+        tol = float(tol)
+        if not (tol >= 0 and np.isfinite(tol)):
+            raise ValueError(f"tol must be finite and >= 0, got {tol}")
+        A, b = self._halfspaces()
+        m = self._m
+        up, dn = np.isfinite(self._hi[:m]), np.isfinite(self._lo[:m])
+        nr = np.concatenate([self._nrm0, self._nrm[:m][up], self._nrm[:m][dn]])
+        scale = np.maximum(np.maximum(nr, np.abs(b)), np.abs(A) @ np.abs(x))
+        return bool((A @ x - b <= tol * scale).all())
+
+    def is_empty(self):
+        """Whether the set is empty (False whenever a witness point is known; else one LP)."""
+        if self._witness is not None and self._verifies(self._witness):
+            return False
+        x, r, _, _, _ = self._cheb_lp()
+        return r < -self._empty_tol(x)
+
+    # ---------------------------------------------------------------- update
+    def _validate_rows(self, phi, y, bound, batch):
+        n = self._n
+        pname = "Phi" if batch else "phi"
+        bname = "bounds" if batch else "bound"
+        pd = _ndim(phi, pname)
+        if pd not in ((2,) if batch else (1, 2)):
+            want = "2-D (m, n)" if batch else "1-D (n,) or 2-D (m, n)"
+            raise ValueError(f"{pname} must be {want} with n = {n}, got {pd}-D")
+        P = as_float_array(phi, pname, ndim=pd, finite=False)
+        if pd == 1:
+            if P.shape[0] != n:
+                raise ValueError(f"{pname} must have length {n}, got {P.shape[0]}")
+            if not np.isfinite(P).all():
+                raise ValueError(f"{pname} must be finite (no NaN or inf)")
+            yy = _as_scalar(y, "y")
+            gg = _as_scalar(bound, bname, positive=True)
+            return P[None, :], np.array([yy]), np.array([gg]), True
+        if P.shape[1] != n:
+            raise ValueError(f"{pname} must have shape (m, {n}), got {P.shape}")
+        m = P.shape[0]
+        if _ndim(y, "y") != 1:
+            raise ValueError(f"y must be 1-D of length {m} (one per row of {pname})")
+        Y = as_float_array(y, "y", ndim=1, finite=False)
+        if Y.shape[0] != m:
+            raise ValueError(f"y must have length {m} (one per row of {pname}), got {Y.shape[0]}")
+        bd = _ndim(bound, bname)
+        if bd == 0:
+            G = np.full(m, _as_scalar(bound, bname, positive=True))
+        elif bd == 1:
+            G = as_float_array(bound, bname, ndim=1, finite=False)
+            if G.shape[0] != m:
+                raise ValueError(f"{bname} must be a scalar or have length {m}, got length {G.shape[0]}")
+        else:
+            raise ValueError(f"{bname} must be a scalar or 1-D of length {m}, got {bd}-D")
+        i, what = first_bad_row(P, Y, G)
+        if i >= 0:
+            arg = {"phi": pname, "y": "y", "bound": bname}[what]
+            why = "must be strictly positive and finite" if what == "bound" else "must be finite (no NaN or inf)"
+            raise ValueError(f"{arg} row {i} {why}")
+        return P, Y, G, False
+
+    def update(self, phi, y, bound):
+        r"""Intersect the set with the strip(s) :math:`|y - \varphi^\top\theta| \le \gamma`.
+
+        Parameters
+        ----------
+        phi : array_like of shape (n,) or (m, n)
+            Regressor row, or ``m`` rows of a vector measurement.
+        y : float or array_like of shape (m,)
+        bound : float or array_like of shape (m,)
+            Noise bound(s) :math:`\gamma > 0`; a scalar applies to all rows.
+
+        Returns
+        -------
+        Status or ndarray of int8 of shape (m,)
+            A :class:`Status` for 1-D ``phi``, else one code per row (see the class notes).
+            Rows are processed in order with the semantics of one-at-a-time updates.
+
+        Raises
+        ------
+        ValueError
+            Bad input (naming the argument and row); the state is unchanged.
+        InconsistentDataError
+            Policy ``"raise"`` and a strip misses the set; the state is rolled back to
+            before the call. ``row``, ``residual`` (``y - phi' w`` at the witness/centre
+            ``w``) and ``bound`` describe the first offending row.
+        """
+        P, Y, G, scalar = self._validate_rows(phi, y, bound, batch=False)
+        st = self._apply(P, Y, G)
+        return Status(int(st[0])) if scalar else st
+
+    def update_batch(self, Phi, y, bounds):
+        r"""Add many strips at once, checking consistency with one LP at the end.
+
+        All rows are validated first. Rows whose strip contains the known outer box are
+        ``NO_INFORMATION`` (not stored); all others are stored at once and, unless the
+        witness point satisfies all of them (no LP), one Chebyshev LP decides
+        consistency. If they are consistent every stored row is ``UPDATED``. If not,
+        the first offending row is located by bisection over prefixes (O(log m) LPs;
+        rows before the first witness violation are known consistent) and the policy
+        is applied to it: ``"raise"`` rolls back the whole call; ``"status"`` drops that
+        row (``INCONSISTENT``) and goes on with the rest; ``"reset"`` discards all data,
+        applies that row to the prior (``RESET``) and goes on with the rest. The
+        statuses are identical to those of ``m`` successive :meth:`update` calls.
+
+        Parameters
+        ----------
+        Phi : array_like of shape (m, n)
+        y : array_like of shape (m,)
+        bounds : float or array_like of shape (m,)
+
+        Returns
+        -------
+        ndarray of int8 of shape (m,)
+        """
+        P, Y, G, _ = self._validate_rows(Phi, y, bounds, batch=True)
+        return self._apply(P, Y, G)
+
+    def _apply(self, P, Y, G):
+        m = P.shape[0]
+        status = np.full(m, Status.UPDATED, dtype=np.int8)
+        if m == 0:
+            return status
+        snap = self._snapshot()
+        m0 = self._m
+        self._ensure_capacity(m)
+        # rows are staged in the buffers past n_strips; keep what was there for a rollback
+        buffers = (self._phi, self._lo, self._hi, self._nrm)
+        tails = tuple(buf[m0:m0 + m].copy() for buf in buffers)
+        try:
+            start = 0
+            while start < m:
+                start = self._apply_segment(P, Y, G, start, status)
+        except BaseException:
+            self._restore(snap)
+            for buf, saved in zip(buffers, tails):
+                buf[m0:m0 + m] = saved
+            raise
+        return status
+
+    def _box_no_info(self, P, lo, hi):
+        """Rows whose strip contains the outer box (closed form, O(n) per row)."""
+        L, U = self._outer_lower, self._outer_upper
+        pmin = np.minimum(P * L, P * U).sum(axis=1)
+        pmax = np.maximum(P * L, P * U).sum(axis=1)
+        return (lo <= pmin) & (pmax <= hi)
+
+    def _exact_no_info(self, phi, lo, hi):
+        """Two certified support LPs: does the strip contain the current set?"""
+        An, bn = self._halfspaces(normalise=True)
+        up = self._max_certified(phi, An, bn)[0]
+        if not up <= hi:
+            return False
+        dn = self._max_certified(-phi, An, bn)[0]
+        return -dn >= lo
+
+    def _store(self, P, lo, hi):
+        k = P.shape[0]
+        m = self._m
+        self._phi[m:m + k] = P
+        self._lo[m:m + k] = lo
+        self._hi[m:m + k] = hi
+        self._nrm[m:m + k] = _row_norms(P)
+
+    def _feasible_prefix(self, k):
+        """Chebyshev LP over stored strips + the first ``k`` staged ones; sets the witness if feasible."""
+        t0 = time.perf_counter()
+        x, r, res, An, _ = self._cheb_lp(self._m + k)
+        ok = r >= -self._empty_tol(x)
+        self.last_solve = _record("feasibility", t0, [res], An.shape[0], "feasible" if ok else "infeasible")
+        return ok, x
+
+    def _apply_segment(self, P, Y, G, start, status):
+        """Process rows ``start..`` until the first inconsistent one; return the next start."""
+        widen = G[start:] + self.inflation * (np.abs(Y[start:]) + G[start:])
+        lo_all = Y[start:] - widen
+        hi_all = Y[start:] + widen
+        Pr = P[start:]
+        idx = np.arange(start, P.shape[0])
+        if self.exact_status:  # one row at a time: NO_INFORMATION decided by LP
+            i = int(idx[0])
+            lo, hi = lo_all[:1], hi_all[:1]
+            noinfo = self._box_no_info(Pr[:1], lo, hi)[0] or self._exact_no_info(Pr[0], lo[0], hi[0])
+            if noinfo:
+                status[i] = Status.NO_INFORMATION
+                return i + 1
+            Pr, lo_all, hi_all, idx = Pr[:1], lo, hi, idx[:1]
+        noinfo = self._box_no_info(Pr, lo_all, hi_all)
+        status[idx[noinfo]] = Status.NO_INFORMATION
+        keep = ~noinfo
+        Pc, loc, hic, idc = Pr[keep], lo_all[keep], hi_all[keep], idx[keep]
+        c = Pc.shape[0]
+        if c == 0:
+            return int(idx[-1]) + 1
+        # A zero row that survives the box test has |y| > bound: inconsistent by itself.
+        # Stage only the rows before it; it is handled once they are accepted.
+        zero = ~(np.abs(Pc).max(axis=1) > 0)
+        zero_row = -1
+        if zero.any():
+            z = int(np.argmax(zero))
+            zero_row, zphi, zlo, zhi = int(idc[z]), Pc[z].copy(), loc[z], hic[z]
+            Pc, loc, hic, idc = Pc[:z], loc[:z], hic[:z], idc[:z]
+            c = z
+            if c == 0:
+                return self._inconsistent(zero_row, zphi, zlo, zhi, P, Y, G, status)
+        end = zero_row if zero_row >= 0 else int(idx[-1]) + 1
+        self._store(Pc, loc, hic)
+        w = self._witness
+        if w is not None:
+            v = Pc @ w
+            viol = ~((v >= loc) & (v <= hic))
+        else:
+            viol = np.ones(c, dtype=bool)
+        if not viol.any():
+            self._m += c
+            self._invalidate()
+            return end
+        first_viol = int(np.argmax(viol))
+        ok, x = self._feasible_prefix(c)
+        if ok:
+            self._accept(c, x)
+            return end
+        # bisection: prefixes of length <= first_viol are feasible (the witness is in them)
+        good, bad = first_viol, c          # feasible(good) known True, feasible(bad) False
+        xg = None
+        while bad - good > 1:
+            mid = (good + bad) // 2
+            okm, xm = self._feasible_prefix(mid)
+            if okm:
+                good, xg = mid, xm
+            else:
+                bad = mid
+        k = bad - 1                        # index (within the staged rows) of the offending row
+        row = int(idc[k])
+        if k > 0:
+            self._accept(k, xg)
+        return self._inconsistent(row, Pc[k], loc[k], hic[k], P, Y, G, status)
+
+    def _accept(self, k, x):
+        """Make ``k`` staged strips permanent; ``x`` (may be None) a candidate witness."""
+        if k == 0:
+            return
+        self._m += k
+        self._invalidate()
+        if x is not None and self._verifies(x):
+            self._witness = x.copy()
+        elif self._witness is not None and not self._verifies(self._witness):
+            self._witness = None
+
+    def _invalidate(self):
+        self._center = None
+        self._radius = None
+
+    def _inconsistent(self, row, phi, lo, hi, P, Y, G, status):
+        y, g = float(Y[row]), float(G[row])
+        ref = self._witness if self._witness is not None else (
+            self._center if self._center is not None else self._prior_center)
+        residual = float(Y[row] - phi @ ref)
+        if self.on_inconsistent == "raise":
+            raise InconsistentDataError(
+                f"row {row}: the strip |y - phi'theta| <= {g:.6g} (y = {float(Y[row]):.6g}) misses the feasible "
+                f"set; residual at the current point {residual:.6g}", row=row, residual=residual, bound=g)
+        if self.on_inconsistent == "status":
+            status[row] = Status.INCONSISTENT
+            return row + 1
+        # reset: back to the prior (fresh buffers, so that nothing of the old state is
+        # overwritten), then apply the strip there
+        self._set_prior_state()
+        self._phi = np.zeros_like(self._phi)
+        self._lo, self._hi, self._nrm = np.zeros_like(self._lo), np.zeros_like(self._hi), np.zeros_like(self._nrm)
+        st = np.full(1, Status.UPDATED, dtype=np.int8)
+        saved = self.on_inconsistent
+        self.on_inconsistent = "status"
+        try:
+            self._apply_segment(phi[None, :], np.array([y]), np.array([g]), 0, st)
+        finally:
+            self.on_inconsistent = saved
+        status[row] = Status.INCONSISTENT if st[0] == Status.INCONSISTENT else Status.RESET
+        return row + 1
+
+    # ----------------------------------------------------------------- prune
+    def prune(self, ellipsoid=None, exact=False):
+        r"""Remove redundant half-spaces; the set itself is unchanged. Returns how many were removed.
+
+        Three filters, cheapest first:
+
+        * the known outer box :math:`[L, U]` (prior hull or last :meth:`interval_hull`):
+          :math:`a^\top x \le b` is redundant when :math:`\sum_j \max(a_j L_j, a_j U_j) \le b`;
+        * ``ellipsoid`` (centre :math:`c`, shape :math:`P`, any ellipsoid
+          :math:`\{x:(x-c)^\top P^{-1}(x-c)\le 1\}` that *contains the set*, e.g. the
+          ellipsoid of an :class:`EllipsoidEstimator` fed the same data): redundant when
+          :math:`a^\top c + \sqrt{a^\top P a} \le b` (vectorised, O(n^2) per row);
+        * ``exact=True``: row :math:`i` is redundant when
+          :math:`\max\{a_i^\top x : \text{other rows}\} \le b_i`, one LP per row,
+          rows removed one after another (so only one of two duplicates goes).
+
+        Each side of a strip is a half-space of its own; a strip goes when both have gone.
+
+        Parameters
+        ----------
+        ellipsoid : object with ``center`` and ``shape``, optional
+            Must contain the current set (the caller's guarantee; a sanity check that it
+            contains the witness point raises ``ValueError`` otherwise).
+        exact : bool
+
+        Returns
+        -------
+        int
+            Number of half-spaces removed.
+        """
+        n, m = self._n, self._m
+        c = P = None
+        if ellipsoid is not None:
+            if not (hasattr(ellipsoid, "center") and hasattr(ellipsoid, "shape")):
+                raise ValueError("ellipsoid must have 'center' and 'shape'")
+            c = as_vector(ellipsoid.center, "ellipsoid.center", n)
+            P = as_matrix(ellipsoid.shape, "ellipsoid.shape", (n, n))
+            if self._witness is not None:
+                d = self._witness - c
+                try:
+                    q = float(d @ np.linalg.solve(P, d))
+                except np.linalg.LinAlgError:
+                    raise ValueError("ellipsoid.shape must be positive definite") from None
+                if not q <= 1.0 + 1e-6:
+                    raise ValueError("ellipsoid does not contain the feasible set (its witness point is outside)")
+        t0 = time.perf_counter()
+        A0, b0 = self._A0, self._b0
+        phi, lo, hi = self._phi[:m], self._lo[:m].copy(), self._hi[:m].copy()
+        keep0 = np.ones(A0.shape[0], dtype=bool)
+        L, U = self._outer_lower, self._outer_upper
+
+        def box_max(R):
+            return np.maximum(R * L, R * U).sum(axis=1)
+
+        def margin(b, scale):  # b shrunk by a rounding-level amount (inf stays inf)
+            with np.errstate(invalid="ignore"):
+                return np.where(np.isfinite(b), b - 1e-12 * (np.abs(b) + scale), b)
+
+        # outer box
+        s0 = box_max(A0)
+        keep0 &= ~(s0 <= margin(b0, np.abs(s0)))
+        smax, smin = box_max(phi), -box_max(-phi)
+        hi[smax <= margin(hi, np.abs(smax))] = np.inf
+        lo[-smin <= margin(-lo, np.abs(smin))] = -np.inf
+        if ellipsoid is not None:
+            sq0 = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", A0, P, A0), 0.0))
+            v0 = A0 @ c + sq0
+            keep0 &= ~(v0 <= margin(b0, np.abs(A0 @ c) + sq0))
+            sq = np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", phi, P, phi), 0.0))
+            pc = phi @ c
+            hi[pc + sq <= margin(hi, np.abs(pc) + sq)] = np.inf
+            lo[-pc + sq <= margin(-lo, np.abs(pc) + sq)] = -np.inf
+        results = []
+        if exact:
+            # half-spaces as (kind, index): kind 0 prior row, 1 upper side, 2 lower side
+            rows = [(0, i) for i in np.flatnonzero(keep0)]
+            rows += [(1, i) for i in np.flatnonzero(np.isfinite(hi))]
+            rows += [(2, i) for i in np.flatnonzero(np.isfinite(lo))]
+            nr0, nrm = self._nrm0, self._nrm[:m]
+
+            def assemble():
+                up, dn = np.isfinite(hi), np.isfinite(lo)
+                A = np.concatenate([A0[keep0] / nr0[keep0, None], phi[up] / nrm[up, None], -phi[dn] / nrm[dn, None]])
+                b = np.concatenate([b0[keep0] / nr0[keep0], hi[up] / nrm[up], -lo[dn] / nrm[dn]])
+                return A, b
+
+            for kind, i in rows:
+                if kind == 0:
+                    a, bi = A0[i] / nr0[i], b0[i] / nr0[i]
+                    keep0[i] = False
+                elif kind == 1:
+                    a, bi = phi[i] / nrm[i], hi[i] / nrm[i]
+                    saved, hi[i] = hi[i], np.inf
+                else:
+                    a, bi = -phi[i] / nrm[i], -lo[i] / nrm[i]
+                    saved, lo[i] = lo[i], -np.inf
+                An, bn = assemble()
+                res = linprog(-a, A_ub=An, b_ub=bn, bounds=[(None, None)] * n, method="highs", options=_lp_options())
+                self.n_solves += 1
+                results.append(res)
+                redundant = res.status == 0 and -res.fun <= bi + 1e-9 * (1.0 + abs(bi))
+                if not redundant:
+                    if kind == 0:
+                        keep0[i] = True
+                    elif kind == 1:
+                        hi[i] = saved
+                    else:
+                        lo[i] = saved
+        before = self.n_constraints
+        alive = np.isfinite(lo) | np.isfinite(hi)
+        k = int(alive.sum())
+        self._phi[:k] = phi[alive]
+        nrm_new = self._nrm[:m][alive]
+        self._lo[:k], self._hi[:k], self._nrm[:k] = lo[alive], hi[alive], nrm_new
+        self._m = k
+        self._A0, self._b0, self._nrm0 = A0[keep0].copy(), b0[keep0].copy(), self._nrm0[keep0].copy()
+        removed = before - self.n_constraints
+        self.last_solve = _record("prune", t0, results, self.n_constraints, "optimal")
+        self.last_solve["removed"] = removed
+        return removed
+
+    def __repr__(self):
+        return (f"PolytopeEstimator(n_params={self._n}, n_strips={self._m}, "
+                f"n_constraints={self.n_constraints}, on_inconsistent={self.on_inconsistent!r})")
