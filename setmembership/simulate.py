@@ -466,6 +466,12 @@ def _rk4_interval(theta_true, tau, x, uk, t0, ts, n_sub, dist_amp, dist_w, rk, v
 
 
 @numba.njit(cache=True)
+def _is_physical(th):
+    """Positive definite two-link inertia for every q (TwoLinkArm.is_physical)."""
+    return th[1] > 0.0 and (th[0] - th[1]) * th[1] > th[2] * th[2] + th[3] * th[3]
+
+
+@numba.njit(cache=True)
 def _restart_ellipsoid(ell_c, ell_P, ell_aux, ell_prior_c, ell_prior_P, recentre, theta, lo, hi):
     """Reset the ellipsoid: to its prior, or (``recentre``) to the smallest ball
     centred at ``theta`` that contains the box ``[lo, hi]``."""
@@ -495,7 +501,7 @@ def _run_kernel(k, n_samples, ts, n_sub, tau, x,
                 reset_k, mode, torque_code, lam, dbar, fals_tol, always_switch, delay_k,
                 theta, pend_theta,
                 ell_c, ell_P, ell_aux, ell_method, ell_tighten, ell_infl, ell_prior_c, ell_prior_P,
-                auto_reset, recentre, ell_work, clip_lo, clip_hi,
+                auto_reset, recentre, ell_work, clip_lo, clip_hi, fallback_theta,
                 sl_lam, sl_kd, sl_gamma,
                 max_state, max_torque,
                 T, Q, QD, QDD, QDES, UCMD, UAPP, DIST, YD, TH, THTRUE, ST, PHI, FALS, FLOPS,
@@ -504,7 +510,8 @@ def _run_kernel(k, n_samples, ts, n_sub, tau, x,
 
     ``istate`` (int64): [0] index of the current true parameter, [1] index of
     the next commanded reset, [2] pending flag, [3] sample at which the pending
-    centre enters, [4] flops accumulated since the last centre (rounded).
+    centre enters, [4] flops accumulated since the last centre (rounded),
+    [5] frozen flag (switching suspended after an empty set, until a reset).
     ``counts`` (int64): [0] falsification events, [1] inconsistency events,
     [2] reset events recorded in the ``ev_*`` arrays (ellipsoid mode).
     Returns ``(next_k, event)``.
@@ -543,6 +550,7 @@ def _run_kernel(k, n_samples, ts, n_sub, tau, x,
                                    clip_lo, clip_hi)
                 ev_reset_k[counts[2]] = k
                 counts[2] += 1
+                istate[5] = 0
             istate[1] += 1
         if istate[2] == 1 and k >= istate[3]:
             for i in range(4):
@@ -607,10 +615,12 @@ def _run_kernel(k, n_samples, ts, n_sub, tau, x,
             FALS[k] = fals
             if mode == _MODE_ELLIPSOID:
                 fl = 0.0
+                empty_now = False
                 for i in range(2):
                     st = kernels.ellipsoid_update(ell_c, ell_P, ell_aux, phi[i], y[i], dbar[i],
                                                   ell_method, ell_tighten, ell_infl, ell_work)
                     if st == kernels.INCONSISTENT:
+                        empty_now = True
                         if counts[1] == 0 or ev_incons_k[counts[1] - 1] != k:
                             ev_incons_k[counts[1]] = k
                             counts[1] += 1
@@ -627,7 +637,15 @@ def _run_kernel(k, n_samples, ts, n_sub, tau, x,
                         fl += _FLOPS_NOINFO
                 FLOPS[k] = fl
                 istate[4] += int(fl)
-                if (fals or always_switch) and istate[2] == 0:
+                if empty_now:
+                    # empty set: a safe parameter from the next sample on (see UnfalsifiedController)
+                    for j in range(4):
+                        pend_theta[j] = fallback_theta[j]
+                    istate[2] = 1
+                    istate[3] = k + 1
+                    if not auto_reset:
+                        istate[5] = 1
+                elif (fals or always_switch) and istate[2] == 0 and istate[5] == 0:
                     ok = True
                     for j in range(4):
                         if not abs(ell_c[j]) < math.inf:
@@ -658,7 +676,7 @@ def _run_kernel(k, n_samples, ts, n_sub, tau, x,
         for j in range(6):
             if not abs(x[j]) <= max_state:
                 return k, _EV_BLOWUP_STATE
-        if mode == _MODE_EXTERNAL and (fals or always_switch) and istate[2] == 0:
+        if mode == _MODE_EXTERNAL and (fals or always_switch) and istate[2] == 0 and istate[5] == 0:
             return k, _EV_FALSIFIED
     return k, _EV_END
 
@@ -709,7 +727,7 @@ def simulate(scenario, controller, progress=None):
     ev_reset_k = np.zeros(N + 1, dtype=np.int64)
     counts = np.zeros(4, dtype=np.int64)
     x = np.concatenate([scenario.q0, scenario.qd0, np.zeros(2)])
-    istate = np.zeros(5, dtype=np.int64)
+    istate = np.zeros(6, dtype=np.int64)
     switch_k = scenario.switch_samples()
     thetas_true = np.ascontiguousarray(scenario.thetas)
     traj_w = 2.0 * math.pi * scenario.trajectory_frequency
@@ -731,6 +749,7 @@ def simulate(scenario, controller, progress=None):
     always_switch = False
     auto_reset = False
     recentre = False
+    fallback_theta = np.zeros(4)
     clip_lo = np.full(4, -np.inf)
     clip_hi = np.full(4, np.inf)
     reset_k = np.zeros(0, dtype=np.int64)
@@ -746,6 +765,7 @@ def simulate(scenario, controller, progress=None):
         always_switch = unf.switching == "every-sample"
         auto_reset = unf.auto_reset
         clip_lo, clip_hi = unf.prior_lower, unf.prior_upper
+        fallback_theta = unf.fallback_theta()
         if scenario.reset_on_switch:
             reset_k = np.ascontiguousarray(switch_k[(switch_k > 0) & (switch_k < N)])
         if unf.kind == "ellipsoid":
@@ -787,7 +807,7 @@ def simulate(scenario, controller, progress=None):
             reset_k, mode, torque_code, lam, dbar, fals_tol, always_switch, delay_k,
             theta, pend_theta,
             ell_c, ell_P, ell_aux, ell_method, ell_tighten, ell_infl, ell_prior_c, ell_prior_P,
-            auto_reset, recentre, ell_work, clip_lo, clip_hi,
+            auto_reset, recentre, ell_work, clip_lo, clip_hi, fallback_theta,
             sl_lam, sl_kd, sl_gamma,
             max_state, max_torque,
             T, Q, QD, QDD, QDES, UCMD, UAPP, DIST, YD, TH, THTRUE, ST, PHI, FALS, FLOPS,
@@ -798,11 +818,19 @@ def simulate(scenario, controller, progress=None):
             kf = k - 1
             tf0 = time.perf_counter()
             unf.theta = theta.copy()
+            n_empty = len(unf.inconsistent_times)
             st = unf.feed(PHI[fed:kf + 1].reshape(-1, 4), YD[fed:kf + 1].reshape(-1),
                           np.repeat(T[fed:kf + 1], 2))
             ST[fed:kf + 1] = st.reshape(-1, 2)
             fed = kf + 1
             feed_wall = time.perf_counter() - tf0
+            if len(unf.inconsistent_times) > n_empty:
+                # empty set: safe parameter from the next sample on, switching suspended
+                pend_theta[:] = unf.enter_fallback(T[kf])
+                istate[2] = 1
+                istate[3] = kf + 1
+                istate[5] = 1 if unf.frozen else 0
+                continue
             centre = unf.compute_centre(T[kf], falsified=bool(FALS[kf]), feed_wall_s=feed_wall)
             if centre is not None:
                 pend_theta[:] = centre
@@ -810,9 +838,11 @@ def simulate(scenario, controller, progress=None):
                 istate[3] = kf + delay_k
             continue
         if event == _EV_RESET:
+            unf.theta = theta.copy()
             unf.reset(k * ts)
             fed = k
             istate[1] += 1
+            istate[5] = 0
             continue
         break
 
@@ -849,7 +879,9 @@ def simulate(scenario, controller, progress=None):
                     counts_attr[code] += int((valid == code).sum())
         else:
             unf.theta = theta.copy()
-            if fed < n_rec:  # hand the remaining data to the estimator (final state = all data since reset)
+            if fed < n_rec and not istate[5]:
+                # hand the remaining data to the estimator (final state = all data since the last
+                # reset); skipped after an empty set: those data are contradictory (statuses -1)
                 st = unf.feed(PHI[fed:n_rec].reshape(-1, 4), YD[fed:n_rec].reshape(-1),
                               np.repeat(T[fed:n_rec], 2))
                 ST[fed:n_rec] = st.reshape(-1, 2)

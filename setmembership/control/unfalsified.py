@@ -126,6 +126,8 @@ def _estimator_kind(est):
         return "polytope"
     if hasattr(est, "n_validations"):
         return "validated"
+    if name == "KalmanEstimator" and hasattr(est, "filter"):
+        return "kalman"
     return "other"
 
 
@@ -165,7 +167,9 @@ class UnfalsifiedController:
         ``(lower, upper)`` into which every centre is clipped; default
         :func:`physical_prior`.
     ellipsoid_reset : str
-        One of :data:`ELLIPSOID_RESETS`. An ellipsoid's centre is anchored to
+        One of :data:`ELLIPSOID_RESETS` (also applies to a
+        :class:`~setmembership.control.kalman.KalmanEstimator`, whose mean is
+        then restarted at the parameter in the loop). An ellipsoid's centre is anchored to
         where it started: reset to its prior (a ball around the prior box, centre
         near ``(50, 50, 0, 0)``) the first centre after a reset is far from any
         plausible arm and the computed torque is huge (the 5 s paper scenario
@@ -178,10 +182,17 @@ class UnfalsifiedController:
         Relative slack of the falsification test
         :math:`|u_i - Y_i\\theta| > \\bar d_i (1 + \\text{tol})`.
 
+    theta_fallback : array_like (4,), optional
+        Physical parameter put in the loop when the unfalsified set becomes
+        empty (see Notes). Default: the prior's smallest-inertia point
+        ``(lower_1, lower_2, 0, 0)``; a nominal parameter of the arm tracks better.
+
     Attributes
     ----------
     theta : ndarray (4,)
         The parameter in the loop.
+    frozen : bool
+        True while switching is suspended after an empty set (until the next reset).
     falsification_times : list of float
         Times at which the parameter in the loop was falsified and a new centre
         computation started (the paper's "LP solves").
@@ -194,12 +205,28 @@ class UnfalsifiedController:
         Sample times at which a strip missed the unfalsified set (empty set).
     reset_times : list of float
         Times of :meth:`reset` calls (commanded resets).
+
+    Notes
+    -----
+    **Empty set fallback.** When a strip misses the unfalsified set, the data
+    contradict the model class (wrong torque data, a load change the reset
+    schedule does not know, a ``dbar`` that is too small), so no centre
+    computed from them can be trusted. The controller then (1) records the
+    sample in :attr:`inconsistent_times`; (2) puts the safe parameter
+    ``theta_fallback`` in the loop from the next sample on (not the parameter
+    in the loop: it was computed from the data now found contradictory); (3) without ``auto_reset``, skips the offending strip
+    and suspends switching (:attr:`frozen`) until the next reset; with
+    ``auto_reset``, restarts the estimator from the offending sample and goes
+    on switching. A computed-torque law with a fixed, physical parameter is a
+    PD-plus-feedforward controller; underestimated inertias only lower its
+    gains, which is why the default fallback is the prior's smallest-inertia
+    point.
     """
 
     def __init__(self, estimator, dbar=(2.0, 4.0), lam=20.0, theta0=(0.5, 0.5, 0.5, 0.5),
                  delay=config.DEFAULT_COMPUTATION_DELAY, auto_reset=False,
                  switching="falsification", centre="auto", prior_box=None,
-                 falsification_tol=1e-12, ellipsoid_reset="recentre"):
+                 falsification_tol=1e-12, ellipsoid_reset="recentre", theta_fallback=None):
         for attr in ("update", "update_batch", "reset", "center"):
             if not hasattr(estimator, attr):
                 raise ValueError(f"estimator must have '{attr}' (the estimator interface)")
@@ -233,6 +260,12 @@ class UnfalsifiedController:
         if ellipsoid_reset not in ELLIPSOID_RESETS:
             raise ValueError(f"ellipsoid_reset must be one of {ELLIPSOID_RESETS}, got {ellipsoid_reset!r}")
         self.ellipsoid_reset = ellipsoid_reset
+        if theta_fallback is not None:
+            theta_fallback = as_vector(theta_fallback, "theta_fallback", 4).copy()
+            if not TwoLinkArm.is_physical(theta_fallback):
+                raise ValueError("theta_fallback must be physical (TwoLinkArm.is_physical)")
+        self.theta_fallback = theta_fallback
+        self.frozen = False
         self.kind = _estimator_kind(estimator)
         self.theta = self.theta0.copy()
         self._pending = None  # (due time, theta)
@@ -271,10 +304,15 @@ class UnfalsifiedController:
     def _reset_estimator(self):
         est = self.estimator
         est.reset()
-        if self.kind == "ellipsoid" and self.ellipsoid_reset == "recentre":
+        self.frozen = False
+        if self.ellipsoid_reset != "recentre":
+            return
+        if self.kind == "ellipsoid":
             far = np.maximum(self.theta - self.prior_lower, self.prior_upper - self.theta)
             est.center = self.theta
             est.shape = np.eye(4) * (float(far @ far) * (1.0 + 1e-9))
+        elif self.kind == "kalman":
+            est.filter.x = self.theta.reshape(-1, 1).copy()
 
     @property
     def pending(self):
@@ -339,14 +377,32 @@ class UnfalsifiedController:
         Phi = arm.regressor(q, qd, qdd)
         y = as_vector(torque, "torque", 2)
         falsified = self.is_falsified(Phi, y)
+        n_empty = len(self.inconsistent_times)
         self.feed(Phi, y, np.full(2, float(t)))
         if falsified:
             self.n_falsified_samples += 1
-        if (falsified or self.switching == "every-sample") and self._pending is None:
+        if len(self.inconsistent_times) > n_empty:
+            self.enter_fallback(float(t))
+            return falsified
+        if (falsified or self.switching == "every-sample") and self._pending is None and not self.frozen:
             theta = self.compute_centre(float(t), falsified)
             if theta is not None:
                 self._pending = (float(t) + self.delay, theta)
         return falsified
+
+    def enter_fallback(self, t):
+        """Empty set at time ``t``: the safe parameter enters at the next sample (see Notes).
+
+        Returns
+        -------
+        ndarray (4,)
+            The safe parameter (also stored as the pending centre, due at ``t``).
+        """
+        theta = self.safe_theta()
+        self._pending = (float(t), theta)
+        if not self.auto_reset:
+            self.frozen = True
+        return theta
 
     # ------------------------------------------------------ shared machinery
     def feed(self, Phi, y, times):
@@ -401,10 +457,22 @@ class UnfalsifiedController:
             break
         return statuses
 
+    def safe_theta(self):
+        """The parameter the empty-set fallback puts in the loop (see Notes)."""
+        return self.fallback_theta()
+
+    def fallback_theta(self):
+        """``theta_fallback``, or the prior's smallest-inertia point ``(lower_1, lower_2, 0, 0)``."""
+        if self.theta_fallback is not None:
+            return self.theta_fallback.copy()
+        th = np.array([self.prior_lower[0], self.prior_lower[1], 0.0, 0.0])
+        return np.clip(th, self.prior_lower, self.prior_upper)
+
     def _record_inconsistent(self, t):
         t = float(t)
         if not self.inconsistent_times or self.inconsistent_times[-1] != t:
             self.inconsistent_times.append(t)
+
 
     def _handle_inconsistent_row(self, phi, y, bound, t):
         self._record_inconsistent(t)
