@@ -110,3 +110,81 @@ def ref_arx_record(u, y, na, nb, delay, start):
     for k in range(start, len(y)):
         rows.append([-yp[pad + k - i] for i in range(1, na + 1)] + [up[pad + k - delay - i] for i in range(nb)])
     return _np.array(rows, dtype=float).reshape(len(y) - start, na + nb)
+
+
+# --- control and closed loop (setmembership.control, setmembership.simulate) ---
+
+def _ref_hc(theta, q, qd):
+    th1, th2, th3, th4 = theta
+    c, s = _np.cos(q[1]), _np.sin(q[1])
+    H = _np.array([[th1 + 2 * th3 * c + 2 * th4 * s, th2 + th3 * c + th4 * s],
+                   [th2 + th3 * c + th4 * s, th2]])
+    h = th3 * s - th4 * c
+    C = _np.array([[-h * qd[1], -h * (qd[0] + qd[1])], [h * qd[0], 0.0]])
+    return H, C
+
+
+def ref_computed_torque(theta, q, qd, q_des, qd_des, qdd_des, lam):
+    """u = H(th,q)[qdd_des + 2 lam ed + lam^2 e] + C(th,q,qd) qd, e = q_des - q (SPEC §3)."""
+    q, qd = _np.asarray(q, float), _np.asarray(qd, float)
+    e = _np.asarray(q_des, float) - q
+    ed = _np.asarray(qd_des, float) - qd
+    H, C = _ref_hc(theta, q, qd)
+    return H @ (_np.asarray(qdd_des, float) + 2 * lam * ed + lam ** 2 * e) + C @ qd
+
+
+def ref_slotine_li(theta_hat, q, qd, q_des, qd_des, qdd_des, lam, kd, gamma):
+    """Slotine-Li (SPEC §4): returns (u, theta_hat_dot); Y_r from H qr_dd + C(q,qd) qr_d = Y_r th."""
+    q, qd = _np.asarray(q, float), _np.asarray(qd, float)
+    Lam, KD, G = _np.diag(lam), _np.diag(kd), _np.diag(gamma)
+    qt = q - _np.asarray(q_des, float)
+    qtd = qd - _np.asarray(qd_des, float)
+    s = qtd + Lam @ qt
+    qr_d = _np.asarray(qd_des, float) - Lam @ qt
+    qr_dd = _np.asarray(qdd_des, float) - Lam @ qtd
+    # Y_r column j = H(e_j) qr_dd + C(e_j) qr_d (linear in theta)
+    Yr = _np.zeros((2, 4))
+    for j in range(4):
+        ej = _np.zeros(4)
+        ej[j] = 1.0
+        H, C = _ref_hc(ej, q, qd)
+        Yr[:, j] = H @ qr_dd + C @ qr_d
+    return Yr @ theta_hat - KD @ s, -G @ Yr.T @ s
+
+
+def ref_closed_loop_fixed_theta(theta_ctrl, theta_true, q0, qd0, t_final, ts, lam, amp, freq,
+                                dist_amp, dist_freq, tau):
+    """Computed torque with a fixed parameter, ZOH at ts, first-order actuators, scipy solve_ivp.
+
+    Returns (t, q, qd, u) at the samples.
+    """
+    from scipy.integrate import solve_ivp
+
+    w = 2 * _np.pi * freq
+    n = int(round(t_final / ts))
+    x = _np.concatenate([q0, qd0, _np.zeros(2)]).astype(float)
+    T, Q, QD, U = [], [], [], []
+    for k in range(n):
+        t = k * ts
+        qdes = amp * (1 - _np.cos(w * t))
+        qddes = amp * w * _np.sin(w * t)
+        qdddes = amp * w * w * _np.cos(w * t)
+        u = ref_computed_torque(theta_ctrl, x[:2], x[2:4], qdes, qddes, qdddes, lam)
+        for i in range(2):
+            if tau[i] == 0:
+                x[4 + i] = u[i]
+        T.append(t)
+        Q.append(x[:2].copy())
+        QD.append(x[2:4].copy())
+        U.append(u)
+
+        def f(tt, xx, u=u):
+            H, C = _ref_hc(theta_true, xx[:2], xx[2:4])
+            d = dist_amp * _np.sin(2 * _np.pi * dist_freq * tt)
+            qdd = _np.linalg.solve(H, xx[4:6] + d - C @ xx[2:4])
+            za = _np.array([(u[i] - xx[4 + i]) / tau[i] if tau[i] > 0 else 0.0 for i in range(2)])
+            return _np.concatenate([xx[2:4], qdd, za])
+
+        sol = solve_ivp(f, (t, t + ts), x, rtol=1e-10, atol=1e-12)
+        x = sol.y[:, -1].copy()
+    return _np.array(T), _np.array(Q), _np.array(QD), _np.array(U)
