@@ -20,6 +20,10 @@ __all__ = [
     "MIN_STRIP_RATIO",
     "DASGUPTA_HUANG_MAX_WEIGHT",
     "POLYTOPE_VOLUME_MAX_DIM",
+    "POLYTOPE_DEGENERATE_RTOL",
+    "LP_SOLVER_TOL",
+    "PROJECTION_MAX_LPS",
+    "PROJECTION_RTOL",
     "PRIOR_MIN_INERTIA",
     "PRIOR_BOUND",
     "STANDARD_GRAVITY",
@@ -103,3 +107,21 @@ SIM_MAX_STATE = 1e4
 #: Closed-loop simulation: a commanded torque beyond this (or non-finite) stops
 #: the simulation as a blow-up.
 SIM_MAX_TORQUE = 1e8
+
+#: A polytope whose largest inscribed ball has a radius below this fraction of
+#: its largest interval-hull width is treated as flat (degenerate): its volume
+#: is 0.
+POLYTOPE_DEGENERATE_RTOL = 1e-10
+
+#: Primal and dual feasibility tolerance passed to HiGHS by the LPs in
+#: ``sets`` (support functions, interval hulls, Chebyshev balls). 1e-10 is the
+#: tightest value HiGHS accepts; its default (1e-7) is too loose for bounds.
+LP_SOLVER_TOL = 1e-10
+
+#: Most LPs ``sets.Polytope.project`` solves to find the exact 2-D shadow of a
+#: polytope; if exceeded it warns and returns the (inner) polygon found so far.
+PROJECTION_MAX_LPS = 2000
+
+#: Relative tolerance (of the shadow's size) below which a support LP no longer
+#: counts as pushing an edge of the projected polygon outwards.
+PROJECTION_RTOL = 1e-9

@@ -1,0 +1,1276 @@
+r"""Convex sets used by the estimators: ellipsoids, polytopes and boxes.
+
+Three immutable value objects:
+
+* :class:`Ellipsoid` -- :math:`\{x : (x-c)^\top P^{-1} (x-c) \le 1\}` with centre
+  :math:`c` and symmetric positive definite *shape* :math:`P`;
+* :class:`Polytope` -- :math:`\{x : A x \le b\}` (an H-representation; it may be
+  empty or unbounded);
+* :class:`Box` -- :math:`\{x : l \le x \le u\}` with :math:`l < u` elementwise.
+
+All three offer the same core interface:
+
+``n``
+    the dimension;
+``contains(x, tol)``
+    membership of one point ``(n,)`` (returns ``bool``) or of many points
+    ``(k, n)`` (returns a boolean array ``(k,)``);
+``volume()`` / ``log_volume()``
+    Lebesgue measure in :math:`\mathbb{R}^n`;
+``support(direction)``
+    the support function :math:`h(d) = \max_{x \in S} d^\top x` of one
+    direction ``(n,)`` or of many ``(k, n)``; ``support_point`` gives a maximiser;
+``interval_hull()``
+    the tightest axis-aligned box ``(lower, upper)`` containing the set;
+``project(dims)``
+    the orthogonal projection (shadow) onto some coordinates, a set of the same
+    kind, typically 2-D for plotting;
+``boundary(num)``
+    points on the boundary of a 2-D set, for plotting (this module never
+    imports matplotlib).
+
+Polytope computations use linear programs solved by HiGHS through
+:func:`scipy.optimize.linprog` and, in low dimension, Qhull through
+:class:`scipy.spatial.HalfspaceIntersection` and :class:`scipy.spatial.ConvexHull`.
+Tolerances are in :mod:`setmembership.config`.
+
+The arrays held by a set are private copies marked read-only; a set never
+changes after construction. Equality (``==``) compares representations
+exactly (two different H-representations of the same polytope are not equal).
+"""
+
+import math
+import warnings
+
+import numpy as np
+from scipy.linalg import solve_triangular
+from scipy.optimize import linprog
+from scipy.spatial import ConvexHull, HalfspaceIntersection
+from scipy.special import gammaln
+
+from . import config
+from ._validation import as_float_array, as_matrix, as_spd_matrix, as_vector
+
+__all__ = ["Ellipsoid", "Polytope", "Box"]
+
+
+# ----------------------------------------------------------------------------
+# private helpers
+# ----------------------------------------------------------------------------
+
+def _frozen(arr):
+    """A private read-only copy of ``arr``."""
+    out = np.array(arr, dtype=np.float64, copy=True, order="C")
+    out.flags.writeable = False
+    return out
+
+
+def _as_points(x, name, n):
+    """``x`` as a 2-D ``(k, n)`` float array and whether it was a single point."""
+    arr = as_float_array(x, name, ndim=(1, 2))
+    if arr.shape[-1] != n:
+        want = f"({n},) or (k, {n})"
+        raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
+    if arr.ndim == 1:
+        return arr.reshape(1, n), True
+    return arr, False
+
+
+def _as_tol(tol):
+    arr = as_float_array(tol, "tol", ndim=0)
+    value = float(arr)
+    if value < 0.0:
+        raise ValueError(f"tol must be non-negative, got {value}")
+    return value
+
+
+def _as_num(num, minimum=3):
+    if isinstance(num, (bool, np.bool_)) or not isinstance(num, (int, np.integer)):
+        raise ValueError(f"num must be an integer, got {num!r}")
+    if num < minimum:
+        raise ValueError(f"num must be at least {minimum}, got {num}")
+    return int(num)
+
+
+def _as_dims(dims, n):
+    """Validate ``dims``: a non-empty sequence of distinct axis indices in ``[0, n)``."""
+    try:
+        items = list(dims)
+    except TypeError:
+        raise ValueError(f"dims must be a sequence of axis indices, got {dims!r}") from None
+    if not items:
+        raise ValueError("dims must not be empty")
+    out = []
+    for d in items:
+        if isinstance(d, (bool, np.bool_)) or not isinstance(d, (int, np.integer)):
+            raise ValueError(f"dims must hold integers, got {d!r}")
+        if not 0 <= int(d) < n:
+            raise ValueError(f"dims entries must lie in [0, {n}), got {int(d)}")
+        out.append(int(d))
+    if len(set(out)) != len(out):
+        raise ValueError(f"dims must be distinct, got {out}")
+    return np.array(out, dtype=np.intp)
+
+
+def _require_2d(obj):
+    if obj.n != 2:
+        raise ValueError(
+            f"boundary() needs a 2-D set, this {type(obj).__name__} has n={obj.n}; "
+            "use project(dims) first"
+        )
+
+
+def _array_text(arr):
+    return repr(arr.tolist()) if arr.size <= 64 else np.array2string(arr, threshold=16)
+
+
+def _lp_options():
+    return {
+        "primal_feasibility_tolerance": config.LP_SOLVER_TOL,
+        "dual_feasibility_tolerance": config.LP_SOLVER_TOL,
+    }
+
+
+def _lp_max(d, A, b):
+    """Maximise ``d'x`` over ``A x <= b``.
+
+    Returns ``(value, x)``: ``(+inf, None)`` if unbounded, ``(-inf, None)`` if
+    infeasible. Other solver failures raise ``RuntimeError``.
+    """
+    n = d.shape[0]
+    res = linprog(-d, A_ub=A, b_ub=b, bounds=[(None, None)] * n,
+                  method="highs", options=_lp_options())
+    if res.status == 0:
+        x = np.ascontiguousarray(res.x, dtype=np.float64) + 0.0  # no -0.0
+        return float(d @ x), x
+    if res.status == 3:
+        return math.inf, None
+    if res.status == 2:
+        return -math.inf, None
+    raise RuntimeError(f"support LP failed: {res.message}")
+
+
+def _monotone_chain(points):
+    """Convex hull of 2-D points, counter-clockwise, collinear points removed.
+
+    Returns a ``(h, 2)`` array: ``h = 1`` for a single point, ``h = 2`` for a
+    segment.
+    """
+    pts = np.unique(points, axis=0)  # sorted lexicographically
+    if pts.shape[0] <= 2:
+        return pts
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower, upper = [], []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    for p in pts[::-1]:
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    hull = np.array(lower[:-1] + upper[:-1])
+    return hull
+
+
+def _polygon_halfspaces(vertices):
+    """H-representation (unit-norm rows) of the convex hull of CCW polygon vertices.
+
+    Handles a point (``h = 1``) and a segment (``h = 2``) as well.
+    """
+    h = vertices.shape[0]
+    if h == 1:
+        p = vertices[0]
+        A = np.vstack([np.eye(2), -np.eye(2)])
+        return A, np.concatenate([p, -p])
+    if h == 2:
+        p, q = vertices
+        u = (q - p) / np.linalg.norm(q - p)
+        nrm = np.array([u[1], -u[0]])
+        A = np.vstack([nrm, -nrm, u, -u])
+        return A, np.array([nrm @ p, -(nrm @ p), u @ q, -(u @ p)])
+    rows, rhs = [], []
+    for i in range(h):
+        a, c = vertices[i], vertices[(i + 1) % h]
+        e = c - a
+        nrm = np.array([e[1], -e[0]]) / np.linalg.norm(e)
+        rows.append(nrm)
+        rhs.append(nrm @ a)
+    return np.array(rows), np.array(rhs)
+
+
+def _closed_polygon_boundary(vertices, num):
+    """Points along a closed polygon through all ``vertices`` (CCW), first == last."""
+    cyc = np.vstack([vertices, vertices[:1]])
+    seg = np.linalg.norm(np.diff(cyc, axis=0), axis=1)
+    s_vert = np.concatenate([[0.0], np.cumsum(seg)])
+    total = s_vert[-1]
+    extra = max(num - cyc.shape[0], 0)
+    if total == 0.0 or extra == 0:
+        return cyc
+    s_extra = np.linspace(0.0, total, extra + 2)[1:-1]
+    s = np.sort(np.concatenate([s_vert, s_extra]))
+    x = np.interp(s, s_vert, cyc[:, 0])
+    y = np.interp(s, s_vert, cyc[:, 1])
+    out = np.column_stack([x, y])
+    out[-1] = out[0]
+    return out
+
+
+# ----------------------------------------------------------------------------
+# Ellipsoid
+# ----------------------------------------------------------------------------
+
+class Ellipsoid:
+    r"""The ellipsoid :math:`E = \{x \in \mathbb{R}^n : (x-c)^\top P^{-1} (x-c) \le 1\}`.
+
+    Parameters
+    ----------
+    center : array_like, shape (n,)
+        The centre :math:`c`.
+    shape : array_like, shape (n, n)
+        The symmetric positive definite shape matrix :math:`P`. Its
+        eigenvalues are the squared semi-axis lengths. Asymmetry up to
+        ``config.SPD_SYMMETRY_RTOL`` (relative) is accepted and symmetrised.
+
+    Raises
+    ------
+    ValueError
+        Naming ``center`` or ``shape``: non-finite values, wrong shapes,
+        ``shape`` not symmetric positive definite.
+
+    Notes
+    -----
+    The Cholesky factor :math:`P = L L^\top` is computed once; the arrays
+    ``center`` and ``shape`` are read-only copies.
+    """
+
+    __slots__ = ("_center", "_shape", "_chol")
+
+    def __init__(self, center, shape):
+        c = as_vector(center, "center")
+        if c.shape[0] < 1:
+            raise ValueError("center must have length at least 1")
+        P = as_spd_matrix(shape, "shape", c.shape[0])
+        self._center = _frozen(c)
+        self._shape = _frozen(P)
+        self._chol = _frozen(np.linalg.cholesky(P))
+
+    # -- construction -------------------------------------------------------
+    @classmethod
+    def from_box(cls, lower, upper, kind="ball"):
+        r"""An ellipsoid containing the box :math:`\{x : l \le x \le u\}`.
+
+        Parameters
+        ----------
+        lower, upper : array_like, shape (n,)
+            The box bounds, ``lower < upper`` elementwise.
+        kind : {"ball", "min-volume"}
+            ``"ball"`` (default): the smallest *ball* around the box, centred at
+            :math:`m = (l+u)/2` with radius half the diagonal,
+
+            .. math:: r = \tfrac12 \lVert u - l \rVert_2, \qquad P = r^2 I.
+
+            For the box :math:`|x_j| \le b` this is the ball of radius
+            :math:`b\sqrt{n}`. ``"min-volume"``: the smallest-volume ellipsoid
+            around the box, axis-aligned with semi-axes
+            :math:`\sqrt{n}\,(u_j - l_j)/2`, i.e.
+            :math:`P = \tfrac{n}{4}\operatorname{diag}(u-l)^2` (the affine
+            image of the ball of radius :math:`\sqrt n` around the unit cube).
+            The two coincide when all widths are equal.
+
+        Returns
+        -------
+        Ellipsoid
+            Every corner of the box lies on its boundary (up to rounding).
+        """
+        box = Box(lower, upper)
+        w = box.widths
+        n = box.n
+        if kind == "ball":
+            r2 = 0.25 * float(w @ w)
+            P = r2 * np.eye(n)
+        elif kind == "min-volume":
+            P = np.diag(0.25 * n * w * w)
+        else:
+            raise ValueError(f"kind must be 'ball' or 'min-volume', got {kind!r}")
+        return cls(box.center, P)
+
+    # -- attributes ---------------------------------------------------------
+    @property
+    def center(self):
+        """Centre :math:`c`, read-only array of shape (n,)."""
+        return self._center
+
+    @property
+    def shape(self):
+        """Shape matrix :math:`P`, read-only SPD array of shape (n, n)."""
+        return self._shape
+
+    @property
+    def n(self):
+        """Dimension of the space."""
+        return self._center.shape[0]
+
+    # -- queries ------------------------------------------------------------
+    def contains(self, x, tol=config.CONTAINS_TOL):
+        r"""Whether points lie in the ellipsoid.
+
+        A point is inside when
+
+        .. math:: (x-c)^\top P^{-1} (x-c) \le 1 + \mathrm{tol},
+
+        evaluated as :math:`\lVert L^{-1}(x-c) \rVert^2` with :math:`P = L L^\top`.
+
+        Parameters
+        ----------
+        x : array_like, shape (n,) or (k, n)
+            One point, or ``k`` points as rows.
+        tol : float, optional
+            Non-negative relative slack (default ``config.CONTAINS_TOL``).
+
+        Returns
+        -------
+        bool or ndarray of bool, shape (k,)
+            A Python ``bool`` for one point, a boolean array for ``k`` points.
+        """
+        X, single = _as_points(x, "x", self.n)
+        t = _as_tol(tol)
+        q = self._mahalanobis2(X)
+        inside = q <= 1.0 + t
+        return bool(inside[0]) if single else inside
+
+    def _mahalanobis2(self, X):
+        Z = solve_triangular(self._chol, (X - self._center).T, lower=True, check_finite=False)
+        return np.einsum("ij,ij->j", Z, Z)
+
+    def log_volume(self):
+        r"""Natural logarithm of the volume.
+
+        .. math::
+            \log V = \tfrac{n}{2}\log\pi - \log\Gamma\!\left(\tfrac n2 + 1\right)
+                     + \tfrac12 \log\det P,
+            \qquad \log\det P = 2\sum_i \log L_{ii},
+
+        with :math:`P = L L^\top` (no determinant is formed, so it neither
+        overflows nor underflows).
+
+        Returns
+        -------
+        float
+        """
+        n = self.n
+        logdet = 2.0 * float(np.sum(np.log(np.diag(self._chol))))
+        return 0.5 * n * math.log(math.pi) - float(gammaln(0.5 * n + 1.0)) + 0.5 * logdet
+
+    def volume(self):
+        r"""Volume :math:`V = \dfrac{\pi^{n/2}}{\Gamma(n/2+1)} \sqrt{\det P}`.
+
+        Computed as ``exp(log_volume())``; it may under- or overflow to 0 or
+        ``inf`` in high dimension, where :meth:`log_volume` stays accurate.
+
+        Returns
+        -------
+        float
+        """
+        return math.exp(self.log_volume())
+
+    def support(self, direction):
+        r"""Support function :math:`h(d) = \max_{x \in E} d^\top x`.
+
+        .. math:: h(d) = d^\top c + \sqrt{d^\top P d},
+
+        with :math:`\sqrt{d^\top P d} = \lVert L^\top d \rVert_2` (computed that way).
+
+        Parameters
+        ----------
+        direction : array_like, shape (n,) or (k, n)
+            One direction or ``k`` directions as rows (need not be unit
+            vectors; :math:`h(0) = 0`).
+
+        Returns
+        -------
+        float or ndarray, shape (k,)
+        """
+        D, single = _as_points(direction, "direction", self.n)
+        h = D @ self._center + np.linalg.norm(D @ self._chol, axis=1)
+        return float(h[0]) if single else h
+
+    def support_point(self, direction):
+        r"""A maximiser of :math:`d^\top x` over the ellipsoid.
+
+        .. math:: x^\star = c + \frac{P d}{\sqrt{d^\top P d}}
+                  \quad (x^\star = c \text{ for } d = 0).
+
+        Parameters
+        ----------
+        direction : array_like, shape (n,)
+
+        Returns
+        -------
+        ndarray, shape (n,)
+        """
+        d = as_vector(direction, "direction", self.n)
+        Pd = self._shape @ d
+        s = math.sqrt(max(float(d @ Pd), 0.0))
+        if s == 0.0:
+            return self._center.copy()
+        return self._center + Pd / s
+
+    def interval_hull(self):
+        r"""Tightest axis-aligned box around the ellipsoid.
+
+        .. math:: l_i = c_i - \sqrt{P_{ii}}, \qquad u_i = c_i + \sqrt{P_{ii}},
+
+        i.e. :math:`u_i = h(e_i)` and :math:`l_i = -h(-e_i)`.
+
+        Returns
+        -------
+        lower, upper : ndarray, shape (n,)
+        """
+        r = np.sqrt(np.diag(self._shape))
+        return self._center - r, self._center + r
+
+    def semi_axes(self):
+        r"""Semi-axis lengths and directions.
+
+        With the eigen-decomposition :math:`P = V \operatorname{diag}(\lambda) V^\top`
+        the semi-axes are :math:`\sqrt{\lambda_i}\, v_i`.
+
+        Returns
+        -------
+        lengths : ndarray, shape (n,)
+            :math:`\sqrt{\lambda_i}`, in decreasing order.
+        axes : ndarray, shape (n, n)
+            Unit directions :math:`v_i` as *columns*, in the same order.
+        """
+        lam, V = np.linalg.eigh(self._shape)
+        order = np.argsort(lam)[::-1]
+        return np.sqrt(np.clip(lam[order], 0.0, None)), V[:, order]
+
+    def project(self, dims):
+        r"""Orthogonal projection (shadow) onto the coordinates ``dims``.
+
+        The image of :math:`E` under :math:`x \mapsto x_{\text{dims}}` is the
+        ellipsoid with centre :math:`c_{\text{dims}}` and shape the
+        *sub-matrix* :math:`P_{\text{dims},\text{dims}}`. This is the shadow
+        of :math:`E`, not its slice through the centre (a slice would use the
+        Schur complement and is smaller); the shadow is what bounds the
+        projected parameters.
+
+        Parameters
+        ----------
+        dims : sequence of int
+            Distinct axis indices in ``[0, n)``, usually two, for plotting.
+
+        Returns
+        -------
+        Ellipsoid
+            Of dimension ``len(dims)``.
+        """
+        idx = _as_dims(dims, self.n)
+        return Ellipsoid(self._center[idx], self._shape[np.ix_(idx, idx)])
+
+    def boundary(self, num=200):
+        r"""Points on the boundary of a 2-D ellipsoid, for plotting.
+
+        :math:`x_k = c + L\,(\cos t_k, \sin t_k)^\top` with :math:`P = L L^\top`
+        and ``num`` equally spaced :math:`t_k \in [0, 2\pi]`.
+
+        Parameters
+        ----------
+        num : int, optional
+            Number of points (at least 3); the curve is closed (first point
+            repeated last).
+
+        Returns
+        -------
+        ndarray, shape (num, 2)
+        """
+        _require_2d(self)
+        num = _as_num(num)
+        t = np.linspace(0.0, 2.0 * np.pi, num)
+        pts = self._center + np.column_stack([np.cos(t), np.sin(t)]) @ self._chol.T
+        pts[-1] = pts[0]
+        return pts
+
+    # -- value-object plumbing ----------------------------------------------
+    def __repr__(self):
+        return f"Ellipsoid(center={_array_text(self._center)}, shape={_array_text(self._shape)})"
+
+    def __eq__(self, other):
+        if not isinstance(other, Ellipsoid):
+            return NotImplemented
+        return np.array_equal(self._center, other._center) and np.array_equal(self._shape, other._shape)
+
+    def __hash__(self):
+        return hash((Ellipsoid, self._center.tobytes(), self._shape.tobytes()))
+
+    def __reduce__(self):
+        return (Ellipsoid, (np.array(self._center), np.array(self._shape)))
+
+
+# ----------------------------------------------------------------------------
+# Box
+# ----------------------------------------------------------------------------
+
+class Box:
+    r"""The axis-aligned box :math:`B = \{x : l \le x \le u\}`.
+
+    Parameters
+    ----------
+    lower, upper : array_like, shape (n,)
+        Bounds :math:`l` and :math:`u`, finite, with ``lower < upper``
+        elementwise (a box is full-dimensional).
+
+    Raises
+    ------
+    ValueError
+        Naming ``lower`` or ``upper``: non-finite values, wrong shapes,
+        ``upper <= lower`` anywhere.
+    """
+
+    __slots__ = ("_lower", "_upper")
+
+    def __init__(self, lower, upper):
+        lo = as_vector(lower, "lower")
+        if lo.shape[0] < 1:
+            raise ValueError("lower must have length at least 1")
+        hi = as_vector(upper, "upper", lo.shape[0])
+        bad = ~(hi > lo)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ValueError(
+                f"upper must be strictly greater than lower; at index {i}: "
+                f"lower={lo[i]}, upper={hi[i]}"
+            )
+        self._lower = _frozen(lo)
+        self._upper = _frozen(hi)
+
+    @property
+    def lower(self):
+        """Lower bounds :math:`l`, read-only array (n,)."""
+        return self._lower
+
+    @property
+    def upper(self):
+        """Upper bounds :math:`u`, read-only array (n,)."""
+        return self._upper
+
+    @property
+    def n(self):
+        """Dimension of the space."""
+        return self._lower.shape[0]
+
+    @property
+    def center(self):
+        r"""Midpoint :math:`(l+u)/2`, shape (n,) (a new array)."""
+        return 0.5 * (self._lower + self._upper)
+
+    @property
+    def widths(self):
+        r"""Edge lengths :math:`u - l`, shape (n,) (a new array)."""
+        return self._upper - self._lower
+
+    def as_polytope(self):
+        r"""The same set as a :class:`Polytope`.
+
+        Returns
+        -------
+        Polytope
+            With :math:`A = \begin{bmatrix} I \\ -I \end{bmatrix}`,
+            :math:`b = \begin{bmatrix} u \\ -l \end{bmatrix}` (rows in this order).
+        """
+        n = self.n
+        return Polytope(np.vstack([np.eye(n), -np.eye(n)]), np.concatenate([self._upper, -self._lower]))
+
+    def contains(self, x, tol=config.CONTAINS_TOL):
+        r"""Whether points lie in the box.
+
+        Each bound is treated as the half-space it is (the rows of
+        :meth:`as_polytope`), so a point is inside when, for every :math:`i`,
+
+        .. math::
+            x_i - u_i \le \mathrm{tol}\cdot\max(1, |u_i|, |x_i|), \qquad
+            l_i - x_i \le \mathrm{tol}\cdot\max(1, |l_i|, |x_i|),
+
+        the same rule as :meth:`Polytope.contains`.
+
+        Parameters
+        ----------
+        x : array_like, shape (n,) or (k, n)
+            One point, or ``k`` points as rows.
+        tol : float, optional
+            Non-negative slack (default ``config.CONTAINS_TOL``).
+
+        Returns
+        -------
+        bool or ndarray of bool, shape (k,)
+        """
+        X, single = _as_points(x, "x", self.n)
+        t = _as_tol(tol)
+        ax = np.abs(X)
+        s_hi = np.maximum(np.maximum(1.0, np.abs(self._upper)), ax)
+        s_lo = np.maximum(np.maximum(1.0, np.abs(self._lower)), ax)
+        ok = (X - self._upper <= t * s_hi) & (self._lower - X <= t * s_lo)
+        inside = ok.all(axis=1)
+        return bool(inside[0]) if single else inside
+
+    def volume(self):
+        r"""Volume :math:`\prod_i (u_i - l_i)`.
+
+        Returns
+        -------
+        float
+        """
+        return float(np.prod(self.widths))
+
+    def log_volume(self):
+        r"""Log-volume :math:`\sum_i \log(u_i - l_i)`.
+
+        Returns
+        -------
+        float
+        """
+        return float(np.sum(np.log(self.widths)))
+
+    def support(self, direction):
+        r"""Support function :math:`h(d) = \max_{x \in B} d^\top x = \sum_i \max(d_i u_i, d_i l_i)`.
+
+        Parameters
+        ----------
+        direction : array_like, shape (n,) or (k, n)
+
+        Returns
+        -------
+        float or ndarray, shape (k,)
+        """
+        D, single = _as_points(direction, "direction", self.n)
+        h = np.maximum(D * self._upper, D * self._lower).sum(axis=1)
+        return float(h[0]) if single else h
+
+    def support_point(self, direction):
+        r"""A maximiser of :math:`d^\top x` over the box: :math:`x_i = u_i` if
+        :math:`d_i > 0`, :math:`l_i` if :math:`d_i < 0`, the midpoint if :math:`d_i = 0`.
+
+        Parameters
+        ----------
+        direction : array_like, shape (n,)
+
+        Returns
+        -------
+        ndarray, shape (n,)
+        """
+        d = as_vector(direction, "direction", self.n)
+        return np.where(d > 0, self._upper, np.where(d < 0, self._lower, self.center))
+
+    def interval_hull(self):
+        """The box itself: ``(lower, upper)`` (new arrays).
+
+        Returns
+        -------
+        lower, upper : ndarray, shape (n,)
+        """
+        return self._lower.copy(), self._upper.copy()
+
+    def project(self, dims):
+        """Projection onto the coordinates ``dims``: the box of those bounds.
+
+        Parameters
+        ----------
+        dims : sequence of int
+            Distinct axis indices in ``[0, n)``.
+
+        Returns
+        -------
+        Box
+            ``Box(lower[dims], upper[dims])``.
+        """
+        idx = _as_dims(dims, self.n)
+        return Box(self._lower[idx], self._upper[idx])
+
+    def vertices(self):
+        """The corners of a 2-D box, counter-clockwise from ``(l_0, l_1)``.
+
+        Returns
+        -------
+        ndarray, shape (4, 2)
+        """
+        _require_2d(self)
+        (l0, l1), (u0, u1) = self._lower, self._upper
+        return np.array([[l0, l1], [u0, l1], [u0, u1], [l0, u1]])
+
+    def boundary(self, num=200):
+        """Points on the boundary of a 2-D box, for plotting.
+
+        The closed polygon through the four corners (first point repeated
+        last), with extra points spread evenly along the perimeter.
+
+        Parameters
+        ----------
+        num : int, optional
+            Number of points (at least 3; never fewer than the 5 of the
+            closed corner cycle).
+
+        Returns
+        -------
+        ndarray, shape (max(num, 5), 2)
+        """
+        _require_2d(self)
+        num = _as_num(num)
+        return _closed_polygon_boundary(self.vertices(), num)
+
+    def __repr__(self):
+        return f"Box(lower={_array_text(self._lower)}, upper={_array_text(self._upper)})"
+
+    def __eq__(self, other):
+        if not isinstance(other, Box):
+            return NotImplemented
+        return np.array_equal(self._lower, other._lower) and np.array_equal(self._upper, other._upper)
+
+    def __hash__(self):
+        return hash((Box, self._lower.tobytes(), self._upper.tobytes()))
+
+    def __reduce__(self):
+        return (Box, (np.array(self._lower), np.array(self._upper)))
+
+
+# ----------------------------------------------------------------------------
+# Polytope
+# ----------------------------------------------------------------------------
+
+class Polytope:
+    r"""The polyhedron :math:`Q = \{x \in \mathbb{R}^n : A x \le b\}`.
+
+    It may be empty or unbounded; methods say what they return then.
+
+    Parameters
+    ----------
+    A : array_like, shape (m, n)
+        Constraint normals as rows, ``m >= 1``. Zero rows are allowed
+        (:math:`0 \le b_i` is vacuous when :math:`b_i \ge 0` and makes the set
+        empty otherwise).
+    b : array_like, shape (m,)
+        Right-hand sides.
+
+    Raises
+    ------
+    ValueError
+        Naming ``A`` or ``b``: non-finite values, wrong shapes, no rows.
+
+    Notes
+    -----
+    Linear programs are solved by HiGHS (``scipy.optimize.linprog(method="highs")``)
+    on the row-normalised system :math:`\hat a_i = a_i/\lVert a_i\rVert_2`,
+    :math:`\hat b_i = b_i/\lVert a_i\rVert_2` (zero rows left out), with
+    feasibility tolerances ``config.LP_SOLVER_TOL``.
+    """
+
+    __slots__ = ("_A", "_b", "_An", "_bn", "_zero_infeasible", "_cheb")
+
+    def __init__(self, A, b):
+        A = as_matrix(A, "A")
+        m, n = A.shape
+        if m < 1:
+            raise ValueError("A must have at least one row")
+        if n < 1:
+            raise ValueError("A must have at least one column")
+        b = as_vector(b, "b", m)
+        self._A = _frozen(A)
+        self._b = _frozen(b)
+        norms = np.linalg.norm(A, axis=1)
+        nz = norms > 0
+        self._An = _frozen(A[nz] / norms[nz, None])
+        self._bn = _frozen(b[nz] / norms[nz])
+        self._zero_infeasible = bool((b[~nz] < 0).any())
+        self._cheb = None
+
+    # -- construction -------------------------------------------------------
+    @classmethod
+    def from_box(cls, lower, upper):
+        r"""The box :math:`\{l \le x \le u\}` as a polytope (see :meth:`Box.as_polytope`).
+
+        Parameters
+        ----------
+        lower, upper : array_like, shape (n,)
+
+        Returns
+        -------
+        Polytope
+        """
+        return Box(lower, upper).as_polytope()
+
+    def intersect(self, other):
+        r"""Intersection with another polytope or box: the rows stacked.
+
+        .. math:: Q \cap Q' = \left\{x : \begin{bmatrix}A\\A'\end{bmatrix} x
+                  \le \begin{bmatrix}b\\b'\end{bmatrix}\right\}.
+
+        No redundancy is removed.
+
+        Parameters
+        ----------
+        other : Polytope or Box
+            Of the same dimension.
+
+        Returns
+        -------
+        Polytope
+        """
+        if isinstance(other, Box):
+            other = other.as_polytope()
+        if not isinstance(other, Polytope):
+            raise ValueError(f"other must be a Polytope or Box, got {type(other).__name__}")
+        if other.n != self.n:
+            raise ValueError(f"other must have dimension {self.n}, got {other.n}")
+        return Polytope(np.vstack([self._A, other._A]), np.concatenate([self._b, other._b]))
+
+    # -- attributes ---------------------------------------------------------
+    @property
+    def A(self):
+        """Constraint matrix, read-only array (m, n)."""
+        return self._A
+
+    @property
+    def b(self):
+        """Right-hand sides, read-only array (m,)."""
+        return self._b
+
+    @property
+    def n(self):
+        """Dimension of the space."""
+        return self._A.shape[1]
+
+    @property
+    def n_constraints(self):
+        """Number of rows ``m``."""
+        return self._A.shape[0]
+
+    # -- LP based queries ---------------------------------------------------
+    def chebyshev_ball(self):
+        r"""Centre and radius of the largest inscribed Euclidean ball.
+
+        Solves the LP (HiGHS) over :math:`(x, r)` with :math:`r` free,
+
+        .. math:: \max r \quad \text{s.t.}\quad \hat a_i^\top x + r \le \hat b_i,
+
+        i.e. :math:`r^\star = \max_x \min_i (\hat b_i - \hat a_i^\top x)`, the
+        largest :math:`r` with the ball :math:`\{\lVert y - x\rVert \le r\}`
+        inside :math:`Q`. This is the LP "Chebyshev centre" (largest *inscribed*
+        ball), not the estimation-theoretic one (centre of the smallest
+        enclosing ball).
+
+        Returns
+        -------
+        center : ndarray, shape (n,)
+            A maximiser :math:`x^\star` (not unique in general; whatever HiGHS
+            returns).
+        radius : float
+            :math:`r^\star`. ``0`` (up to solver tolerance) for a flat,
+            non-empty polytope; **negative** for an empty one (then ``center``
+            minimises the largest normalised violation
+            :math:`\max_i(\hat a_i^\top x - \hat b_i)`); ``-inf`` when a zero row
+            has a negative right-hand side; ``+inf`` when the polytope contains
+            arbitrarily large balls (``center`` is then some feasible point).
+        """
+        if self._cheb is None:
+            self._cheb = self._solve_chebyshev()
+        c, r = self._cheb
+        return c.copy(), r
+
+    def _solve_chebyshev(self):
+        n = self.n
+        An, bn = self._An, self._bn
+        if An.shape[0] == 0:
+            r = -math.inf if self._zero_infeasible else math.inf
+            return _frozen(np.zeros(n)), r
+        A_ub = np.hstack([An, np.ones((An.shape[0], 1))])
+        cost = np.zeros(n + 1)
+        cost[-1] = -1.0
+        res = linprog(cost, A_ub=A_ub, b_ub=bn, bounds=[(None, None)] * (n + 1),
+                      method="highs", options=_lp_options())
+        if res.status == 0:
+            center, r = res.x[:n], float(res.x[n])
+        elif res.status == 3:
+            _, x = _lp_max(np.zeros(n), An, bn)
+            center, r = x, math.inf
+        else:
+            raise RuntimeError(f"Chebyshev-ball LP failed: {res.message}")
+        if self._zero_infeasible:
+            r = -math.inf
+        return _frozen(center), r
+
+    def is_empty(self, tol=config.LP_FEASIBILITY_TOL):
+        r"""Whether the polytope has no point.
+
+        Empty when the Chebyshev radius (see :meth:`chebyshev_ball`) satisfies
+        :math:`r^\star < -\mathrm{tol}\cdot\max(1, \max_i|\hat b_i|)`; a flat
+        (lower-dimensional) polytope is *not* empty.
+
+        Parameters
+        ----------
+        tol : float, optional
+            Non-negative slack in normalised distance units (default
+            ``config.LP_FEASIBILITY_TOL``).
+
+        Returns
+        -------
+        bool
+        """
+        t = _as_tol(tol)
+        _, r = self.chebyshev_ball()
+        scale = max(1.0, float(np.abs(self._bn).max())) if self._bn.size else 1.0
+        return bool(r < -t * scale)
+
+    def contains(self, x, tol=config.CONTAINS_TOL):
+        r"""Whether points satisfy all constraints.
+
+        A point is inside when, for every row :math:`i`,
+
+        .. math::
+            a_i^\top x - b_i \le \mathrm{tol}\cdot
+            \max\Bigl(\lVert a_i\rVert_2,\ |b_i|,\ \textstyle\sum_j |a_{ij} x_j|\Bigr),
+
+        i.e. a slack of ``tol`` in distance units for a problem of unit scale,
+        and relative to the size of the terms (their rounding error) when they
+        are large.
+
+        Parameters
+        ----------
+        x : array_like, shape (n,) or (k, n)
+            One point, or ``k`` points as rows.
+        tol : float, optional
+            Non-negative slack (default ``config.CONTAINS_TOL``).
+
+        Returns
+        -------
+        bool or ndarray of bool, shape (k,)
+        """
+        X, single = _as_points(x, "x", self.n)
+        t = _as_tol(tol)
+        A, b = self._A, self._b
+        viol = X @ A.T - b
+        scale = np.maximum(np.maximum(np.linalg.norm(A, axis=1), np.abs(b)), np.abs(X) @ np.abs(A).T)
+        inside = (viol <= t * scale).all(axis=1)
+        return bool(inside[0]) if single else inside
+
+    def support(self, direction):
+        r"""Support function :math:`h(d) = \max\{d^\top x : A x \le b\}`, one LP each.
+
+        Parameters
+        ----------
+        direction : array_like, shape (n,) or (k, n)
+
+        Returns
+        -------
+        float or ndarray, shape (k,)
+            ``+inf`` where the polytope is unbounded in direction ``d``,
+            ``-inf`` (every direction) when it is empty.
+        """
+        D, single = _as_points(direction, "direction", self.n)
+        h = np.array([self._support_one(d)[0] for d in D])
+        return float(h[0]) if single else h
+
+    def _support_one(self, d):
+        if self._zero_infeasible:
+            return -math.inf, None
+        if self._An.shape[0] == 0:
+            return (0.0, np.zeros(self.n)) if not d.any() else (math.inf, None)
+        return _lp_max(d, self._An, self._bn)
+
+    def support_point(self, direction):
+        r"""A maximiser of :math:`d^\top x` over the polytope (a vertex when HiGHS returns one).
+
+        Parameters
+        ----------
+        direction : array_like, shape (n,)
+
+        Returns
+        -------
+        ndarray, shape (n,)
+
+        Raises
+        ------
+        ValueError
+            If the polytope is empty or unbounded in that direction.
+        """
+        d = as_vector(direction, "direction", self.n)
+        h, x = self._support_one(d)
+        if x is None:
+            what = "empty" if h == -math.inf else "unbounded in this direction"
+            raise ValueError(f"polytope is {what}; no support point")
+        return x
+
+    def interval_hull(self):
+        r"""Tightest axis-aligned box: :math:`u_i = h(e_i)`, :math:`l_i = -h(-e_i)` (2n LPs).
+
+        Returns
+        -------
+        lower, upper : ndarray, shape (n,)
+            ``-inf``/``+inf`` entries where the polytope is unbounded; for an
+            empty polytope ``lower = +inf`` and ``upper = -inf`` (the empty
+            interval, consistent with :math:`h \equiv -\infty`).
+        """
+        n = self.n
+        eye = np.eye(n)
+        upper = np.array([self._support_one(eye[i])[0] for i in range(n)])
+        lower = np.array([-self._support_one(-eye[i])[0] for i in range(n)])
+        return lower + 0.0, upper + 0.0  # + 0.0 turns -0.0 into 0.0
+
+    # -- exact low-dimensional geometry ------------------------------------
+    def _check_exact_dim(self, what):
+        if self.n > config.POLYTOPE_VOLUME_MAX_DIM:
+            raise ValueError(
+                f"Polytope.{what}() enumerates vertices and is limited to dimension "
+                f"<= config.POLYTOPE_VOLUME_MAX_DIM = {config.POLYTOPE_VOLUME_MAX_DIM}; "
+                f"this polytope has n={self.n}"
+            )
+
+    def _full_dim_status(self):
+        """``("empty" | "unbounded" | "flat" | "full", center, lower, upper)``."""
+        center, r = self.chebyshev_ball()
+        if self.is_empty():
+            return "empty", center, None, None
+        if r == math.inf:
+            return "unbounded", center, None, None
+        lower, upper = self.interval_hull()
+        if not (np.isfinite(lower).all() and np.isfinite(upper).all()):
+            return "unbounded", center, lower, upper
+        width = float((upper - lower).max())
+        if r <= config.POLYTOPE_DEGENERATE_RTOL * width or width <= 0.0:
+            return "flat", center, lower, upper
+        return "full", center, lower, upper
+
+    def vertices(self):
+        r"""Vertices of a bounded, full-dimensional polytope, in low dimension.
+
+        Qhull's halfspace intersection (:class:`scipy.spatial.HalfspaceIntersection`)
+        from the Chebyshev centre as interior point, reduced to the extreme
+        points by :class:`scipy.spatial.ConvexHull`. For ``n = 1`` the two
+        interval end points.
+
+        Returns
+        -------
+        ndarray, shape (k, n)
+            In no particular order (for ``n = 2`` use :meth:`boundary`).
+
+        Raises
+        ------
+        ValueError
+            If ``n > config.POLYTOPE_VOLUME_MAX_DIM``, or the polytope is empty,
+            unbounded or flat (no interior point).
+        """
+        self._check_exact_dim("vertices")
+        status, center, lower, upper = self._full_dim_status()
+        if status != "full":
+            raise ValueError(f"polytope is {status}; vertices() needs a bounded full-dimensional polytope")
+        return self._vertices_from_interior(center, lower, upper)
+
+    def _vertices_from_interior(self, center, lower, upper):
+        if self.n == 1:
+            return np.array([[lower[0]], [upper[0]]])
+        halfspaces = np.hstack([self._An, -self._bn[:, None]])
+        hs = HalfspaceIntersection(halfspaces, np.asarray(center, dtype=np.float64))
+        pts = hs.intersections
+        hull = ConvexHull(pts)
+        return np.ascontiguousarray(pts[hull.vertices])
+
+    def volume(self):
+        r"""Exact volume in low dimension.
+
+        The vertices are found as in :meth:`vertices` and the volume of their
+        convex hull is Qhull's (:attr:`scipy.spatial.ConvexHull.volume`); for
+        ``n = 1`` the interval length.
+
+        Returns
+        -------
+        float
+            ``0.0`` for an empty or flat polytope (Chebyshev radius below
+            ``config.POLYTOPE_DEGENERATE_RTOL`` times the largest width),
+            ``inf`` for an unbounded one.
+
+        Raises
+        ------
+        ValueError
+            If ``n > config.POLYTOPE_VOLUME_MAX_DIM`` (vertex enumeration can be
+            exponential in ``n``; use an enclosing ellipsoid or the interval
+            hull instead).
+        """
+        self._check_exact_dim("volume")
+        status, center, lower, upper = self._full_dim_status()
+        if status in ("empty", "flat"):
+            return 0.0
+        if status == "unbounded":
+            return math.inf
+        if self.n == 1:
+            return float(upper[0] - lower[0])
+        pts = self._vertices_from_interior(center, lower, upper)
+        return float(ConvexHull(pts).volume)
+
+    def log_volume(self):
+        """``log(volume())`` (``-inf`` for an empty or flat polytope).
+
+        Returns
+        -------
+        float
+        """
+        v = self.volume()
+        return math.log(v) if v > 0 else -math.inf
+
+    def project(self, dims):
+        r"""Exact orthogonal projection (shadow) onto one or two coordinates.
+
+        For two coordinates the shadow polygon
+        :math:`\{(x_i, x_j) : x \in Q\}` is found by support-function LPs with
+        edge refinement: start from the support points in the 8 directions
+        :math:`(\cos k\pi/4, \sin k\pi/4)`; then, for every edge of the convex
+        hull of the points found so far, solve the LP in the edge's outward
+        normal :math:`w`; if :math:`h_Q(w)` exceeds the edge's offset by more
+        than ``config.PROJECTION_RTOL`` times the polygon's size the new
+        support point is added, otherwise the edge is a true edge of the
+        shadow. It stops when every edge is confirmed, so the result is exact
+        up to LP tolerance, with one LP per vertex and edge of the shadow. It
+        never forms the full polytope's vertices, so it works in any
+        dimension. Should more than ``config.PROJECTION_MAX_LPS`` LPs be
+        needed, a ``RuntimeWarning`` is issued and the polygon found so far
+        (an inner approximation) is returned. For one coordinate the interval
+        :math:`[-h(-e_i), h(e_i)]`.
+
+        Parameters
+        ----------
+        dims : sequence of int
+            One or two distinct axis indices in ``[0, n)``.
+
+        Returns
+        -------
+        Polytope
+            In 1-D or 2-D, with unit-norm rows; a flat shadow (a segment or a
+            point) is represented exactly by pairs of opposite half-spaces.
+
+        Raises
+        ------
+        ValueError
+            For more than two ``dims``, or if the polytope is empty or unbounded.
+        """
+        idx = _as_dims(dims, self.n)
+        if idx.size > 2:
+            raise ValueError(f"Polytope.project supports one or two dims, got {idx.size}")
+        if self.is_empty():
+            raise ValueError("polytope is empty; it has no projection")
+        if idx.size == 1:
+            e = np.zeros(self.n)
+            e[idx[0]] = 1.0
+            hi, _ = self._support_one(e)
+            lo, _ = self._support_one(-e)
+            if not (math.isfinite(hi) and math.isfinite(lo)):
+                raise ValueError("polytope is unbounded; it has no bounded projection")
+            return Polytope([[1.0], [-1.0]], [hi, lo])
+        verts = self._shadow_vertices(idx)
+        A, b = _polygon_halfspaces(verts)
+        return Polytope(A, b)
+
+    def _shadow_vertices(self, idx):
+        """CCW vertices of the exact 2-D shadow on coordinates ``idx``."""
+        n = self.n
+
+        def lift(w):
+            d = np.zeros(n)
+            d[idx] = w
+            return d
+
+        def query(w):
+            h, x = self._support_one(lift(w))
+            if x is None:
+                if h == math.inf:
+                    raise ValueError("polytope is unbounded; it has no bounded projection")
+                raise ValueError("polytope is empty; it has no projection")
+            return x[idx]
+
+        angles = np.arange(8) * (np.pi / 4)
+        points = [query(np.array([np.cos(a), np.sin(a)])) for a in angles]
+        n_lps = len(points)
+        confirmed = set()
+        while True:
+            hull = _monotone_chain(np.array(points))
+            if hull.shape[0] == 1:
+                return hull
+            size = float(np.ptp(hull, axis=0).max() + np.abs(hull).max())
+            tol = config.PROJECTION_RTOL * size
+            added = False
+            h = hull.shape[0]
+            for i in range(h):
+                a, c = hull[i], hull[(i + 1) % h]
+                key = (tuple(a), tuple(c))
+                if key in confirmed:
+                    continue
+                e = c - a
+                w = np.array([e[1], -e[0]]) / np.linalg.norm(e)
+                if n_lps >= config.PROJECTION_MAX_LPS:
+                    warnings.warn(
+                        f"Polytope.project stopped after config.PROJECTION_MAX_LPS="
+                        f"{config.PROJECTION_MAX_LPS} LPs; the polygon returned is an inner "
+                        "approximation of the shadow",
+                        RuntimeWarning,
+                        stacklevel=3,
+                    )
+                    return hull
+                p = query(w)
+                n_lps += 1
+                if w @ p > w @ a + tol:
+                    points.append(p)
+                    added = True
+                else:
+                    confirmed.add(key)
+            if not added:
+                return hull
+
+    def boundary(self, num=200):
+        """Points on the boundary of a bounded 2-D polytope, for plotting.
+
+        The closed polygon through its vertices (found as in :meth:`project`,
+        counter-clockwise, first point repeated last), with extra points spread
+        evenly along the perimeter.
+
+        Parameters
+        ----------
+        num : int, optional
+            Number of points (at least 3; never fewer than the closed vertex
+            cycle).
+
+        Returns
+        -------
+        ndarray, shape (max(num, k + 1), 2)
+            ``k`` is the number of vertices.
+
+        Raises
+        ------
+        ValueError
+            If the polytope is not 2-D, or is empty or unbounded.
+        """
+        _require_2d(self)
+        num = _as_num(num)
+        if self.is_empty():
+            raise ValueError("polytope is empty; it has no boundary")
+        verts = self._shadow_vertices(np.array([0, 1]))
+        return _closed_polygon_boundary(verts, num)
+
+    # -- value-object plumbing ----------------------------------------------
+    def __repr__(self):
+        if self._A.size <= 64:
+            return f"Polytope(A={_array_text(self._A)}, b={_array_text(self._b)})"
+        return f"<Polytope n={self.n} with {self.n_constraints} constraints>"
+
+    def __eq__(self, other):
+        if not isinstance(other, Polytope):
+            return NotImplemented
+        return (self._A.shape == other._A.shape and np.array_equal(self._A, other._A)
+                and np.array_equal(self._b, other._b))
+
+    def __hash__(self):
+        return hash((Polytope, self._A.shape, self._A.tobytes(), self._b.tobytes()))
+
+    def __reduce__(self):
+        return (Polytope, (np.array(self._A), np.array(self._b)))
