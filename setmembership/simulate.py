@@ -466,12 +466,6 @@ def _rk4_interval(theta_true, tau, x, uk, t0, ts, n_sub, dist_amp, dist_w, rk, v
 
 
 @numba.njit(cache=True)
-def _is_physical(th):
-    """Positive definite two-link inertia for every q (TwoLinkArm.is_physical)."""
-    return th[1] > 0.0 and (th[0] - th[1]) * th[1] > th[2] * th[2] + th[3] * th[3]
-
-
-@numba.njit(cache=True)
 def _restart_ellipsoid(ell_c, ell_P, ell_aux, ell_prior_c, ell_prior_P, recentre, theta, lo, hi):
     """Reset the ellipsoid: to its prior, or (``recentre``) to the smallest ball
     centred at ``theta`` that contains the box ``[lo, hi]``."""
