@@ -38,7 +38,9 @@ def as_float_array(x, name, ndim=None, finite=True):
         arr = x
     else:
         try:
-            arr = np.ascontiguousarray(x, dtype=np.float64)
+            arr = np.asarray(x, dtype=np.float64)
+            if not arr.flags.c_contiguous:  # ascontiguousarray alone would turn 0-d into 1-D
+                arr = np.ascontiguousarray(arr)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{name} cannot be converted to a float array: {exc}") from None
     if ndim is not None:

@@ -20,6 +20,7 @@ __all__ = [
     "MIN_STRIP_RATIO",
     "DASGUPTA_HUANG_MAX_WEIGHT",
     "POLYTOPE_VOLUME_MAX_DIM",
+    "ROUNDING_GUARD",
     "POLYTOPE_DEGENERATE_RTOL",
     "LP_SOLVER_TOL",
     "PROJECTION_MAX_LPS",
@@ -99,15 +100,6 @@ STANDARD_GRAVITY = 9.80665
 #: a combination of the base columns, or never excited).
 BASE_PARAMETER_RTOL = 1e-8
 
-#: Closed-loop simulation (``setmembership.simulate``): a state component
-#: (``|q|`` rad, ``|qd|`` rad/s, actuator torque) beyond this, or a non-finite
-#: one, stops the simulation as a blow-up.
-SIM_MAX_STATE = 1e4
-
-#: Closed-loop simulation: a commanded torque beyond this (or non-finite) stops
-#: the simulation as a blow-up.
-SIM_MAX_TORQUE = 1e8
-
 #: A polytope whose largest inscribed ball has a radius below this fraction of
 #: its largest interval-hull width is treated as flat (degenerate): its volume
 #: is 0.
@@ -125,3 +117,19 @@ PROJECTION_MAX_LPS = 2000
 #: Relative tolerance (of the shadow's size) below which a support LP no longer
 #: counts as pushing an edge of the projected polygon outwards.
 PROJECTION_RTOL = 1e-9
+
+#: Closed-loop simulation (``setmembership.simulate``): a state component
+#: (``|q|`` rad, ``|qd|`` rad/s, actuator torque) beyond this, or a non-finite
+#: one, stops the simulation as a blow-up.
+SIM_MAX_STATE = 1e4
+
+#: Closed-loop simulation: a commanded torque beyond this (or non-finite) stops
+#: the simulation as a blow-up.
+SIM_MAX_TORQUE = 1e8
+
+#: Each strip given to an ellipsoid kernel is widened by
+#: ``ROUNDING_GUARD * (n+2) * u * (|y| + sum_j |phi_j c_j|)`` (u = 2**-53), a
+#: multiple of the rounding error bound of the prediction error. Without it a
+#: set that has collapsed to (almost) a point is cut by rounding noise and can
+#: lose the truth; with it the ellipsoid stops shrinking at that scale.
+ROUNDING_GUARD = 4.0

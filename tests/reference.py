@@ -188,3 +188,117 @@ def ref_closed_loop_fixed_theta(theta_ctrl, theta_true, q0, qd0, t_final, ts, la
         sol = solve_ivp(f, (t, t + ts), x, rtol=1e-10, atol=1e-12)
         x = sol.y[:, -1].copy()
     return _np.array(T), _np.array(Q), _np.array(QD), _np.array(U)
+
+
+# ---------------------------------------------------------------------------
+# ellipsoid kernels: plain-numpy references (no numba, no shortcuts)
+# ---------------------------------------------------------------------------
+
+
+import math
+
+import numpy as np
+
+
+def family_update(c, P, phi, eps, gamma, rho):
+    """One member of the Fogel-Huang family, written straight from the formulas."""
+    b = P @ phi
+    G = phi @ b
+    D = gamma**2 + rho * G
+    s2 = 1.0 + rho - rho * eps**2 / D
+    return c + rho * eps / D * b, s2 * (P - rho / D * np.outer(b, b))
+
+
+def tighten(eps, gamma, G):
+    lo, hi = max(eps - gamma, -math.sqrt(G)), min(eps + gamma, math.sqrt(G))
+    return 0.5 * (lo + hi), 0.5 * (hi - lo)
+
+
+def min_volume_rho(n, g, e):
+    """Positive root of the Fogel-Huang quadratic via numpy.roots."""
+    c0 = n * (1 - e) - g
+    if c0 >= 0:
+        return 0.0
+    roots = np.roots([(n - 1) * g * g, (2 * n - 1 - g + e) * g, c0])
+    roots = roots[np.isreal(roots)].real
+    return float(roots[roots > 0].max())
+
+
+def ellipsoid_update(c, P, phi, y, gamma, tighten_strip=True):
+    """Min-volume update with numpy: returns (c+, P+, status) with 0/1/2 codes."""
+    n = c.size
+    eps = y - phi @ c
+    G = phi @ P @ phi
+    if abs(eps) > gamma + math.sqrt(G):
+        return c, P, 2
+    if tighten_strip:
+        # the clipped strip is recentred: the new eps is measured from the same centre
+        eps, gamma = tighten(eps, gamma, G)
+    g, e = G / gamma**2, eps**2 / gamma**2
+    if n == 1:
+        if n * (1 - e) - g >= 0:
+            return c, P, 1
+        b = P @ phi
+        return c + eps * b / G, P * gamma**2 / G, 0
+    rho = min_volume_rho(n, g, e)
+    if rho == 0:
+        return c, P, 1
+    c2, P2 = family_update(c, P, phi, eps, gamma, rho)
+    return c2, P2, 0
+
+
+def mvee(points, tol=1e-9, max_iter=100000):
+    """Minimum-volume ellipsoid around points (rows), Todd-Yildirim with away steps.
+
+    Returns (center, shape) with the convention (x-c)' shape^-1 (x-c) <= 1.
+    """
+    N, d = points.shape
+    Q = np.vstack([points.T, np.ones(N)])
+    u = np.full(N, 1.0 / N)
+    for _ in range(max_iter):
+        X = Q @ (u[:, None] * Q.T)
+        M = np.einsum("ij,ji->i", Q.T, np.linalg.solve(X, Q))
+        jp = int(np.argmax(M))
+        support = np.flatnonzero(u > 0)
+        jm = int(support[np.argmin(M[support])])
+        if max(M[jp] - d - 1, d + 1 - M[jm]) <= tol * (d + 1):
+            break
+        if M[jp] - d - 1 >= d + 1 - M[jm]:
+            j, kappa = jp, M[jp]
+            beta = (kappa - d - 1) / ((d + 1) * (kappa - 1))
+        else:
+            j, kappa = jm, M[jm]
+            beta = max((kappa - d - 1) / ((d + 1) * (kappa - 1)), -u[jm] / (1 - u[jm]))
+        u *= 1 - beta
+        u[j] += beta
+        u[u < 0] = 0.0
+    c = points.T @ u
+    S = (points.T * u) @ points - np.outer(c, c)
+    return c, S * d
+
+
+def ellipse_strip_boundary(c, P, phi, y, gamma, num=4000):
+    """Points on the boundary of a 2-D ellipse cut by a strip (for the MVEE check)."""
+    L = np.linalg.cholesky(P)
+    t = np.linspace(0, 2 * np.pi, num, endpoint=False)
+    ring = c + (L @ np.vstack([np.cos(t), np.sin(t)])).T
+    r = y - ring @ phi
+    pts = [ring[np.abs(r) <= gamma]]
+    # the strip's edges inside the ellipse
+    normal = phi / np.linalg.norm(phi)
+    along = np.array([-normal[1], normal[0]])
+    Pinv = np.linalg.inv(P)
+    for level in (y - gamma, y + gamma):
+        x0 = normal * level / np.linalg.norm(phi)
+        # x = x0 + s*along inside the ellipse: quadratic in s
+        d0 = x0 - c
+        a = along @ Pinv @ along
+        b = 2 * along @ Pinv @ d0
+        cc = d0 @ Pinv @ d0 - 1
+        disc = b * b - 4 * a * cc
+        if disc <= 0:
+            continue
+        s1, s2 = (-b - math.sqrt(disc)) / (2 * a), (-b + math.sqrt(disc)) / (2 * a)
+        s = np.linspace(s1, s2, num // 4)
+        pts.append(x0 + np.outer(s, along))
+    return np.vstack(pts)

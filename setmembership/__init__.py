@@ -1,0 +1,32 @@
+"""setmembership: recursive set-membership estimators and unfalsified adaptive control.
+
+Data flow, one sub-package or module per step::
+
+    plants (rows phi, output y, bound) -> estimators (update) -> sets -> centre
+        -> control (unfalsified controller) -> simulate (closed loop) -> plants
+
+The numba kernels behind the ellipsoid estimators are in :mod:`setmembership.kernels`
+for use inside users' own jitted loops; tolerances are in :mod:`setmembership.config`.
+"""
+
+from . import config, kernels
+from .estimators import METHODS, EllipsoidEstimator, PolytopeEstimator
+from .sets import Box, Ellipsoid, Polytope
+from .status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Status",
+    "InconsistentDataError",
+    "INCONSISTENCY_POLICIES",
+    "EllipsoidEstimator",
+    "PolytopeEstimator",
+    "METHODS",
+    "Ellipsoid",
+    "Polytope",
+    "Box",
+    "config",
+    "kernels",
+    "__version__",
+]

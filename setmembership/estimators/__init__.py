@@ -1,0 +1,13 @@
+"""Set-membership estimators, one module per family.
+
+* :class:`EllipsoidEstimator` -- recursive outer-bounding ellipsoid (Fogel-Huang
+  min-volume, min-trace, Dasgupta-Huang), O(n^2) per strip;
+* :class:`PolytopeEstimator` -- the exact unfalsified polytope with LP centres;
+* :class:`ValidatedEstimator` -- the ellipsoid every sample, its centre checked
+  against the stored strips, the LP centre as the fallback.
+"""
+
+from .ellipsoid import METHODS, EllipsoidEstimator
+from .polytope import PolytopeEstimator
+
+__all__ = ["EllipsoidEstimator", "PolytopeEstimator", "METHODS"]
