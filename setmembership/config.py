@@ -31,6 +31,10 @@ __all__ = [
     "BASE_PARAMETER_RTOL",
     "SIM_MAX_STATE",
     "SIM_MAX_TORQUE",
+    "REPRODUCE_CONVERGED_REL_ERROR",
+    "REPRODUCE_SLUGGISH_REL_ERROR",
+    "REPRODUCE_LOAD_FACTOR",
+    "REPRODUCE_WORKERS",
 ]
 
 #: Ellipsoid update used when none is named.
@@ -133,3 +137,20 @@ SIM_MAX_TORQUE = 1e8
 #: set that has collapsed to (almost) a point is cut by rounding noise and can
 #: lose the truth; with it the ellipsoid stops shrinking at that scale.
 ROUNDING_GUARD = 4.0
+
+#: Reproduction of the paper (``setmembership.paper``): an unfalsified run counts
+#: as converged in an interval when the relative parameter error just before the
+#: load switch is below this (Fig. 5 "crisp square waves").
+REPRODUCE_CONVERGED_REL_ERROR = 0.02
+
+#: Reproduction: Slotine-Li counts as "never reaching the true parameters" when
+#: its end-of-interval relative error stays above this in every interval.
+REPRODUCE_SLUGGISH_REL_ERROR = 0.10
+
+#: Reproduction: a computing-load estimate within this factor of the paper's
+#: figure counts as the same order of magnitude.
+REPRODUCE_LOAD_FACTOR = 3.0
+
+#: Reproduction: worker processes for the expensive (LP) runs; ``None`` means
+#: ``min(2, os.cpu_count())``.
+REPRODUCE_WORKERS = None
