@@ -105,8 +105,21 @@ def tighten_strip(eps, bound, sqrt_g):
     only touches the ellipsoid) is widened to ``MIN_STRIP_RATIO * sqrt(G)``,
     which keeps the result an outer bound and the shape positive definite.
 
-    Returns ``(eps', gamma', empty)``; ``empty`` is True when
-    :math:`|\\varepsilon| > \\gamma + \\sqrt{G}`.
+    Parameters
+    ----------
+    eps : float
+        Prediction error :math:`\\varepsilon = y - \\varphi^T c`.
+    bound : float
+        Half-width :math:`\\gamma` of the strip.
+    sqrt_g : float
+        :math:`\\sqrt{G} = \\sqrt{\\varphi^T P \\varphi}`, the ellipsoid's half-width along ``phi``.
+
+    Returns
+    -------
+    eps, bound : float
+        The clipped strip (recentred prediction error and half-width).
+    empty : bool
+        True when :math:`|\\varepsilon| > \\gamma + \\sqrt{G}`.
     """
     lo = eps - bound
     hi = eps + bound
@@ -202,6 +215,24 @@ def dasgupta_huang_weight(g_dh, eps2, bound2, sigma2, max_weight):
     :math:`\\nu = (1 - \\sqrt{G_{DH}/(1+\\beta(G_{DH}-1))})/(1-G_{DH})`;
     the weight is :math:`\\min(\\alpha, \\nu)`, and 0 when
     :math:`\\sigma^2 + \\varepsilon^2 \\le \\gamma^2`.
+
+    Parameters
+    ----------
+    g_dh : float
+        :math:`G_{DH} = \\varphi^T P_{DH} \\varphi` (``G / sigma2``).
+    eps2 : float
+        Squared prediction error :math:`\\varepsilon^2`.
+    bound2 : float
+        Squared strip half-width :math:`\\gamma^2`.
+    sigma2 : float
+        Current scale :math:`\\sigma^2`.
+    max_weight : float
+        Cap :math:`\\alpha < 1` of the weight.
+
+    Returns
+    -------
+    float
+        The weight :math:`\\lambda \\in [0, \\alpha]`.
     """
     if sigma2 + eps2 <= bound2 or eps2 <= 0.0:
         return 0.0
@@ -237,6 +268,24 @@ def apply_weight(center, shape, pphi, g_abs, eps, bound, rho, inflation):
     mirrored, so the result is exactly symmetric. Returns ``s2`` (the scale),
     or a non-positive number without touching the state when the update would
     not be safely positive definite.
+
+    Parameters
+    ----------
+    center : float64 array (n,)
+        Centre :math:`c`, updated in place.
+    shape : float64 array (n, n)
+        Shape :math:`P`, updated in place.
+    pphi : float64 array (n,)
+        :math:`P\\varphi`.
+    g_abs : float
+        :math:`G = \\varphi^T P\\varphi`.
+    eps, bound : float
+        Prediction error :math:`\\varepsilon` and half-width :math:`\\gamma` of the
+        (tightened) strip.
+    rho : float
+        Weight :math:`\\rho \\ge 0` (``inf`` allowed for ``n == 1``).
+    inflation : float
+        Safety inflation :math:`\\delta`.
     """
     n = center.shape[0]
     bound2 = bound * bound
@@ -272,7 +321,19 @@ def apply_weight(center, shape, pphi, g_abs, eps, bound, rho, inflation):
 
 @numba.njit(cache=True)
 def strip_contains(phi, y, bound, theta, slack):
-    """True when :math:`|y - \\varphi^T\\theta| \\le \\gamma + \\text{slack}`."""
+    """True when :math:`|y - \\varphi^T\\theta| \\le \\gamma + \\text{slack}`.
+
+    Parameters
+    ----------
+    phi : float64 array (n,)
+        Regressor :math:`\\varphi`.
+    y, bound : float
+        Measurement and strip half-width :math:`\\gamma`.
+    theta : float64 array (n,)
+        The point tested.
+    slack : float
+        Absolute slack added to the bound.
+    """
     r = y
     for j in range(phi.shape[0]):
         r -= phi[j] * theta[j]
@@ -390,6 +451,25 @@ def ellipsoid_update_rows(center, shape, aux, Phi, y, bounds, method, tighten, i
     update, so invalid input leaves the state untouched. With
     ``stop_on_inconsistent`` the loop stops at the first inconsistent row;
     with ``rollback`` the state is then restored to what it was on entry.
+
+    Parameters
+    ----------
+    center, shape, aux : float64 arrays
+        State, as in :func:`ellipsoid_update` (updated in place).
+    Phi : float64 array (m, n)
+        One regressor per row.
+    y, bounds : float64 arrays (m,)
+        Measurements and noise bounds.
+    method, tighten, inflation
+        As in :func:`ellipsoid_update`.
+    stop_on_inconsistent : bool
+        Stop at the first :data:`INCONSISTENT` row.
+    rollback : bool
+        On such a stop, restore the state of entry.
+    statuses : int8 array (m,)
+        Receives one status code per row.
+    work : float64 array
+        Scratch of :func:`workspace_size` ``(n)`` entries.
 
     Returns
     -------

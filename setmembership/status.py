@@ -30,6 +30,13 @@ INCONSISTENCY_POLICIES = ("raise", "status", "reset")
 class InconsistentDataError(RuntimeError):
     """The data falsify every parameter: the feasible set is empty.
 
+    Parameters
+    ----------
+    message : str
+        What happened (the exception text).
+    row, residual, bound
+        Stored as the attributes below.
+
     Attributes
     ----------
     row : int

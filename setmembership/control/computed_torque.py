@@ -116,7 +116,19 @@ class ComputedTorqueController:
         self.lam = float(as_positive(lam, "lam", ndim=0))
 
     def control(self, q, qd, q_des, qd_des, qdd_des):
-        """Torque of the law for the current state (see :func:`computed_torque`)."""
+        """Torque of the law for the current state (see :func:`computed_torque`).
+
+        Parameters
+        ----------
+        q, qd : array_like (2,)
+            Measured joint angles and velocities.
+        q_des, qd_des, qdd_des : array_like (2,)
+            Desired angles, velocities and accelerations.
+
+        Returns
+        -------
+        u : ndarray (2,)
+        """
         return computed_torque(self.theta, q, qd, q_des, qd_des, qdd_des, self.lam)
 
     def reset(self):

@@ -149,7 +149,16 @@ class KalmanEstimator:
         return new
 
     def contains(self, theta, tol=0.0, k_sigma=3.0):
-        """Whether ``theta`` lies in the ``k_sigma`` confidence ellipsoid (not a guarantee)."""
+        """Whether ``theta`` lies in the ``k_sigma`` confidence ellipsoid (not a guarantee).
+
+        Parameters
+        ----------
+        theta : array_like (n,)
+        tol : float
+            Relative slack on the squared radius ``k_sigma**2``.
+        k_sigma : float
+            Radius of the ellipsoid in standard deviations.
+        """
         d = as_vector(theta, "theta", self.n_params) - self.center
         return bool(d @ np.linalg.solve(self.filter.P, d) <= k_sigma ** 2 * (1.0 + tol))
 
@@ -165,6 +174,15 @@ class KalmanEstimator:
     # ----------------------------------------------------------------- updates
     def update(self, phi, y, bound):
         """Process one row (1-D ``phi``) or the rows of one vector measurement (2-D ``phi``).
+
+        Parameters
+        ----------
+        phi : array_like (n,) or (m, n)
+            Regressor row(s).
+        y : float or array_like (m,)
+            Measurement(s).
+        bound : float or array_like (m,)
+            Noise bound(s); the measurement noise variance is derived from it.
 
         Returns
         -------

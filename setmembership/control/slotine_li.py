@@ -117,7 +117,22 @@ class SlotineLiController:
         self.theta[:] = self.theta0
 
     def control(self, q, qd, q_des, qd_des, qdd_des):
-        """Return ``(u, theta_dot)`` for the current state without changing the estimate."""
+        """Return ``(u, theta_dot)`` for the current state without changing the estimate.
+
+        Parameters
+        ----------
+        q, qd : array_like (2,)
+            Measured joint angles and velocities.
+        q_des, qd_des, qdd_des : array_like (2,)
+            Desired angles, velocities and accelerations.
+
+        Returns
+        -------
+        u : ndarray (2,)
+            Torque.
+        theta_dot : ndarray (4,)
+            Adaptation law :math:`\\dot{\\hat\\theta}`.
+        """
         args = [as_vector(v, name, 2) for v, name in
                 ((q, "q"), (qd, "qd"), (q_des, "q_des"), (qd_des, "qd_des"), (qdd_des, "qdd_des"))]
         u = np.empty(2)

@@ -148,7 +148,15 @@ class EllipsoidEstimator:
 
     @classmethod
     def from_ellipsoid(cls, ellipsoid, **kwargs):
-        """Start from a :class:`~setmembership.sets.Ellipsoid`."""
+        """Start from a :class:`~setmembership.sets.Ellipsoid`.
+
+        Parameters
+        ----------
+        ellipsoid : Ellipsoid
+            Initial set (its ``center`` and ``shape`` are copied).
+        **kwargs
+            Keyword arguments of the constructor (``method``, ``tighten``, ...).
+        """
         return cls(ellipsoid.center, ellipsoid.shape, **kwargs)
 
     # ------------------------------------------------------------------- state

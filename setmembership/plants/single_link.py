@@ -182,7 +182,7 @@ class SingleLink:
         return out
 
     def inverse_dynamics(self, theta, q, qd, qdd):
-        """Torque ``u = J qdd + b qd + fc sign(qd) + mgl sin q``, shape (1,)."""
+        """Torque ``u = J qdd + b qd + fc sign(qd) + mgl sin q``, shape (1,), for parameter ``theta``."""
         th = _theta(theta)
         return self.regressor(q, qd, qdd) @ th
 

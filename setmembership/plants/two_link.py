@@ -492,6 +492,13 @@ class TwoLinkArm:
     def physical_prior_polytope(bound=config.PRIOR_BOUND, min_inertia=config.PRIOR_MIN_INERTIA):
         """The prior box of :meth:`physical_prior_box` plus the cut ``th1 - th2 >= min_inertia``.
 
+        Parameters
+        ----------
+        bound : float
+            Half edge of the box ``[-bound, bound]^4``.
+        min_inertia : float
+            Smallest admitted inertia.
+
         Returns
         -------
         A : ndarray, shape (9, 4)

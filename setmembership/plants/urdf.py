@@ -128,7 +128,7 @@ class URDFArm:
 
     @classmethod
     def from_urdf_string(cls, xml, **kwargs):
-        """Build from a URDF document held in a string (keywords as for the constructor)."""
+        """Build from a URDF document held in the string ``xml`` (``**kwargs`` as for the constructor)."""
         if not isinstance(xml, str):
             raise ValueError(f"xml must be a str, got {type(xml).__name__}")
         try:
@@ -139,7 +139,7 @@ class URDFArm:
 
     @classmethod
     def from_urdf_file(cls, path, **kwargs):
-        """Build from a URDF file (keywords as for the constructor)."""
+        """Build from the URDF file at ``path`` (``**kwargs`` as for the constructor)."""
         try:
             model = _pin.buildModelFromUrdf(str(path))
         except Exception as exc:
@@ -173,13 +173,13 @@ class URDFArm:
         return as_vector(q, "q", self.nq), as_vector(qd, "qd", self.n_dof)
 
     def full_regressor(self, q, qd, qdd):
-        """Pinocchio's joint-torque regressor ``W``, shape (n_dof, 10 n_bodies)."""
+        """Pinocchio's joint-torque regressor ``W(q, qd, qdd)``, shape (n_dof, 10 n_bodies)."""
         q, qd = self._state(q, qd)
         qdd = as_vector(qdd, "qdd", self.n_dof)
         return np.array(_pin.computeJointTorqueRegressor(self.model, self.data, q, qd, qdd))
 
     def regressor(self, q, qd, qdd):
-        """Base regressor ``Y`` (shape (n_dof, n_params)) with ``Y theta = tau``."""
+        """Base regressor ``Y(q, qd, qdd)`` (shape (n_dof, n_params)) with ``Y theta = tau``."""
         return np.ascontiguousarray(self.full_regressor(q, qd, qdd)[:, self.base_columns])
 
     def inverse_dynamics(self, theta, q, qd, qdd):
@@ -230,7 +230,7 @@ class URDFArm:
         return Phi, as_vector(tau, "tau", self.n_dof).copy()
 
     def record(self, q, qd, qdd, tau):
-        """A whole record (arrays of shape (N, nq) / (N, n_dof)); rows stacked sample by sample."""
+        """A whole record ``(q, qd, qdd, tau)`` (arrays of shape (N, nq) / (N, n_dof)); rows stacked sample by sample."""
         q = as_matrix(q, "q", (None, self.nq))
         n = q.shape[0]
         qd = as_matrix(qd, "qd", (n, self.n_dof))
