@@ -395,21 +395,34 @@ def ellipsoid_update(center, shape, aux, phi, y, bound, method, tighten, inflati
         eps -= phi[j] * center[j]
         mag += abs(phi[j] * center[j])
     bound = bound + _ROUNDING_GUARD * (n + 2) * _UNIT_ROUNDOFF * mag
+    # P phi and G = phi' P phi, with a bound on the rounding error of G
     g_abs = 0.0
+    g_mag = 0.0
+    phi_mag = 0.0
     for i in range(n):
         s = 0.0
+        sa = 0.0
         for j in range(n):
-            s += shape[i, j] * phi[j]
+            t = shape[i, j] * phi[j]
+            s += t
+            sa += abs(t)
         work[i] = s
         g_abs += phi[i] * s
-    if not g_abs > 0.0:
-        # phi = 0 (or numerically so): the strip is everything or nothing
+        g_mag += abs(phi[i]) * sa
+        phi_mag += abs(phi[i])
+    if phi_mag == 0.0:
+        # phi = 0: the strip is everything or nothing
         if abs(eps) <= bound:
             return NO_INFORMATION
         return INCONSISTENT
-    sqrt_g = math.sqrt(g_abs)
-    if abs(eps) > bound + sqrt_g:
+    g_err = _ROUNDING_GUARD * (n + 2) * _UNIT_ROUNDOFF * g_mag
+    if abs(eps) > bound + math.sqrt(max(g_abs, 0.0) + g_err):
         return INCONSISTENT
+    if not g_abs > 4.0 * g_err:
+        # the ellipsoid is flat along phi to within rounding: a cut would be
+        # decided by rounding noise, so the (sound) ellipsoid is kept as it is
+        return NO_INFORMATION
+    sqrt_g = math.sqrt(g_abs)
     if tighten:
         eps, bound, empty = tighten_strip(eps, bound, sqrt_g)
     bound2 = bound * bound

@@ -311,6 +311,8 @@ class UnfalsifiedController:
             far = np.maximum(self.theta - self.prior_lower, self.prior_upper - self.theta)
             est.center = self.theta
             est.shape = np.eye(4) * (float(far @ far) * (1.0 + 1e-9))
+        elif self.kind == "validated":
+            est.reset(center=self.theta)
         elif self.kind == "kalman":
             est.filter.x = self.theta.reshape(-1, 1).copy()
 

@@ -9,5 +9,6 @@
 
 from .ellipsoid import METHODS, EllipsoidEstimator
 from .polytope import PolytopeEstimator
+from .validated import ValidatedEstimator
 
-__all__ = ["EllipsoidEstimator", "PolytopeEstimator", "METHODS"]
+__all__ = ["EllipsoidEstimator", "PolytopeEstimator", "ValidatedEstimator", "METHODS"]

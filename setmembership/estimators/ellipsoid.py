@@ -262,7 +262,7 @@ class EllipsoidEstimator:
             With ``on_inconsistent="raise"``, when a strip misses the set (the
             state is as before the call).
         """
-        if not (type(phi) is np.ndarray and phi.dtype == _F64 and phi.flags.c_contiguous):
+        if not (type(phi) is np.ndarray and phi.dtype == _F64 and phi.flags.c_contiguous and 0 < phi.ndim < 3):
             phi = as_float_array(phi, "phi", ndim=(1, 2), finite=False)
         if phi.ndim == 1:
             if phi.shape[0] != self._center.shape[0]:

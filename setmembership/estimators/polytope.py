@@ -323,6 +323,23 @@ class PolytopeEstimator:
         """A point known to lie in the current set (copy), or ``None``."""
         return None if self._witness is None else self._witness.copy()
 
+    def offer_witness(self, theta):
+        """Adopt ``theta`` as the witness point if it satisfies every constraint exactly.
+
+        A good witness (e.g. a validated ellipsoid centre) lets later updates
+        decide non-emptiness without an LP.
+
+        Returns
+        -------
+        bool
+            Whether ``theta`` was adopted.
+        """
+        x = as_vector(theta, "theta", self._n)
+        if self._verifies(x):
+            self._witness = x.copy()
+            return True
+        return False
+
     def _halfspaces(self, m=None, normalise=False):
         """``(A, b)`` of prior rows + finite strip sides of the first ``m`` strips."""
         m = self._m if m is None else m

@@ -1,0 +1,308 @@
+"""The ellipsoid estimator with centres validated against the stored strips."""
+
+import time
+
+import numba
+import numpy as np
+
+from .. import config
+from .._validation import as_vector
+from ..sets import Box, Polytope
+from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
+from .ellipsoid import EllipsoidEstimator
+from .polytope import PolytopeEstimator
+
+__all__ = ["ValidatedEstimator", "first_violated_strip"]
+
+
+@numba.njit(cache=True)
+def first_violated_strip(Phi, lo, hi, theta, rtol):
+    """Index of the first strip ``lo_i <= Phi_i theta <= hi_i`` that ``theta`` violates, or -1.
+
+    A strip passes with a slack of ``rtol * (|lo_i| + |hi_i| + sum_j |Phi_ij theta_j|)``
+    (infinite ``lo``/``hi``, left by pruning, always pass).
+    """
+    m, n = Phi.shape
+    for i in range(m):
+        v = 0.0
+        mag = 0.0
+        for j in range(n):
+            t = Phi[i, j] * theta[j]
+            v += t
+            mag += abs(t)
+        slack = rtol * mag
+        if lo[i] > -np.inf:
+            slack += rtol * abs(lo[i])
+            if v < lo[i] - slack:
+                return i
+        if hi[i] < np.inf:
+            if v > hi[i] + slack + rtol * abs(hi[i]):
+                return i
+    return -1
+
+
+class ValidatedEstimator:
+    r"""Ellipsoid every sample, its centre validated by the stored data, the LP as fallback.
+
+    This is the design's point: the recursive ellipsoid (O(n^2) per strip)
+    runs on every sample; the strips are also stored (an exact
+    :class:`PolytopeEstimator` on the same data). When a centre is needed
+    (:attr:`center`), the ellipsoid centre :math:`c` is checked against every
+    stored strip,
+
+    .. math:: |y_i - \varphi_i^T c| \le \gamma_i \quad \text{for all stored } i,
+
+    and against the prior. If it passes, :math:`c` is unfalsified by all the
+    data and is returned (cost O(N n), no LP). If it fails, the ellipsoid
+    centre is itself falsified, and the polytope's Chebyshev centre (largest
+    inscribed ball, tie-broken towards :math:`c`) is returned instead: the
+    *fallback*. The counters :attr:`n_validations` and :attr:`n_fallbacks`
+    say how often each happened.
+
+    Parameters
+    ----------
+    prior : Box or Polytope
+        The prior set :math:`\Theta_0`. The ellipsoid starts as the smallest
+        ball around the prior's interval hull.
+    method : {"min-volume", "min-trace", "dasgupta-huang"}
+        Ellipsoid update (see :class:`EllipsoidEstimator`).
+    on_inconsistent : {"raise", "status", "reset"}
+        Policy for data that falsify every parameter (both parts apply it).
+    tighten : bool
+        Strip tightening in the ellipsoid update.
+    prune_every : int or None
+        Every this many stored strips, drop those made redundant by the
+        ellipsoid (the O(n^2) pre-filter of :meth:`PolytopeEstimator.prune`),
+        which bounds the memory and the cost of validation. ``None``: never.
+
+    Attributes
+    ----------
+    ellipsoid : EllipsoidEstimator
+        The recursive part.
+    polytope : PolytopeEstimator
+        The exact part (the stored strips).
+    n_validations : int
+        Centres requested.
+    n_fallbacks : int
+        Centres for which the ellipsoid centre was falsified and the LP centre
+        was used.
+    last_solve : dict
+        ``{"wall_s", "iterations", "fallback", "violated_row"}`` of the last
+        centre computation (``iterations`` 0 when no LP was solved).
+    """
+
+    def __init__(self, prior, method=config.DEFAULT_METHOD, on_inconsistent=config.DEFAULT_ON_INCONSISTENT,
+                 tighten=True, prune_every=None):
+        if not isinstance(prior, (Box, Polytope)):
+            raise ValueError(f"prior must be a Box or a Polytope, got {type(prior).__name__}")
+        if prune_every is not None and (int(prune_every) != prune_every or prune_every < 1):
+            raise ValueError(f"prune_every must be a positive integer or None, got {prune_every!r}")
+        self.prior = prior
+        if on_inconsistent not in INCONSISTENCY_POLICIES:
+            raise ValueError(f"on_inconsistent must be one of {INCONSISTENCY_POLICIES}, got {on_inconsistent!r}")
+        self._policy = on_inconsistent
+        # the parts report; this class applies the policy to both at once
+        self.polytope = PolytopeEstimator(prior, on_inconsistent="raise")
+        lower, upper = prior.interval_hull()
+        self._prior_lower = np.asarray(lower, dtype=float).copy()
+        self._prior_upper = np.asarray(upper, dtype=float).copy()
+        self.ellipsoid = EllipsoidEstimator.from_box(lower, upper, method=method, tighten=tighten,
+                                                     on_inconsistent="status")
+        self.prune_every = None if prune_every is None else int(prune_every)
+        self.n_validations = 0
+        self.n_fallbacks = 0
+        self.last_solve = {"wall_s": 0.0, "iterations": 0, "fallback": False, "violated_row": -1}
+        self._center = None
+        self._since_prune = 0
+
+    # ------------------------------------------------------------------ state
+    @property
+    def n_params(self):
+        """Number of parameters."""
+        return self.ellipsoid.n_params
+
+    @property
+    def on_inconsistent(self):
+        """The inconsistency policy (applied to both parts at once)."""
+        return self._policy
+
+    @property
+    def method(self):
+        """The ellipsoid update method."""
+        return self.ellipsoid.method
+
+    @property
+    def center(self):
+        """The validated centre (computed on first access after new data; see class docs)."""
+        if self._center is None:
+            self._center = self._validated_center()
+        return self._center.copy()
+
+    @property
+    def n_strips(self):
+        """Strips stored by the exact part."""
+        return self.polytope.n_strips
+
+    def reset(self, center=None):
+        """Discard the data.
+
+        Parameters
+        ----------
+        center : array_like of shape (n,), optional
+            Without it the ellipsoid goes back to the ball around the prior.
+            With it the ellipsoid restarts as the smallest ball centred at
+            ``center`` that contains the prior's interval hull (so that the
+            first centres after a reset stay near ``center``, e.g. the
+            parameter currently in a control loop).
+        """
+        if center is not None:
+            c = as_vector(center, "center", self.n_params)
+            far = np.maximum(np.abs(c - self._prior_lower), np.abs(self._prior_upper - c))
+            shape = np.eye(self.n_params) * float(far @ far) * (1.0 + 1e-9)
+        self.ellipsoid.reset()
+        self.polytope.reset()
+        if center is not None:
+            self.ellipsoid.center = c
+            self.ellipsoid.shape = shape
+        self._center = None
+        self._since_prune = 0
+
+    def copy(self):
+        """An independent copy."""
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        new.ellipsoid = self.ellipsoid.copy()
+        new.polytope = self.polytope.copy()
+        new.last_solve = dict(self.last_solve)
+        new._center = None if self._center is None else self._center.copy()
+        return new
+
+    def contains(self, theta, tol=config.CONTAINS_TOL):
+        """Whether ``theta`` is in the exact unfalsified set (the stored strips and the prior)."""
+        return self.polytope.contains(theta, tol)
+
+    def interval_hull(self):
+        """Exact interval hull (2n LPs) of the unfalsified set, as ``(lower, upper)``."""
+        return self.polytope.interval_hull()
+
+    def chebyshev_center(self, reference=None):
+        """The exact part's Chebyshev centre (largest inscribed ball), as ``(center, radius)``."""
+        if reference is None:
+            reference = self.ellipsoid.center
+        return self.polytope.chebyshev_center(reference=reference)
+
+    def __repr__(self):
+        return (f"ValidatedEstimator(n_params={self.n_params}, method={self.method!r}, "
+                f"n_strips={self.n_strips}, n_fallbacks={self.n_fallbacks}/{self.n_validations})")
+
+    # ---------------------------------------------------------------- updates
+    def update(self, phi, y, bound):
+        """Process one measurement in both parts (same signature as :meth:`EllipsoidEstimator.update`).
+
+        The ellipsoid runs first. The ellipsoid is an outer bound of the exact
+        set, so a strip that misses it also empties the exact set; the exact
+        part additionally finds emptiness the ellipsoid cannot see. Either way
+        the policy applies to both parts, which stay consistent: with
+        ``"raise"`` both are rolled back to before the call; with ``"status"``
+        the offending strip is skipped by both; with ``"reset"`` both restart
+        from the prior at the offending strip.
+        """
+        st = self._update(phi, y, bound, batch=False)
+        single = np.ndim(phi) == 1  # valid after _update accepted phi
+        return Status(int(st[0])) if single else st
+
+    def update_batch(self, Phi, y, bounds):
+        """Process a whole record in both parts (see :meth:`EllipsoidEstimator.update_batch`)."""
+        return self._update(Phi, y, bounds, batch=True)
+
+    # ---------------------------------------------------------------- private
+    def _update(self, phi, y, bound, batch):
+        ell_before = self.ellipsoid.copy()
+        if batch:
+            st_e = self.ellipsoid.update_batch(phi, y, bound)  # validates; ValueError leaves it unchanged
+        else:
+            st_e = np.atleast_1d(np.asarray(self.ellipsoid.update(phi, y, bound), dtype=np.int8))
+        self._center = None
+        if not (st_e == Status.INCONSISTENT).any():
+            try:
+                st_p = (self.polytope.update_batch(phi, y, bound) if batch
+                        else np.atleast_1d(np.asarray(self.polytope.update(phi, y, bound), dtype=np.int8)))
+            except InconsistentDataError as err:  # the exact part rolled itself back
+                self.ellipsoid = ell_before
+                if self._policy == "raise":
+                    raise
+                return self._slow_path(phi, y, bound)
+            except Exception:
+                self.ellipsoid = ell_before
+                raise
+            st = np.where((st_e == Status.UPDATED) | (st_p == Status.UPDATED), Status.UPDATED,
+                          Status.NO_INFORMATION).astype(np.int8)
+            self._after_update(st)
+            return st
+        self.ellipsoid = ell_before
+        if self._policy == "raise":
+            row = int(np.flatnonzero(st_e == Status.INCONSISTENT)[0])
+            Phi, Y, B = self._rows(phi, y, bound)
+            self.ellipsoid._raise_inconsistent(Phi[row], Y[row], B[row], row)
+        return self._slow_path(phi, y, bound)
+
+    def _rows(self, phi, y, bound):
+        Phi = np.ascontiguousarray(np.atleast_2d(np.asarray(phi, dtype=float)))
+        Y = np.ascontiguousarray(np.atleast_1d(np.asarray(y, dtype=float)))
+        B = np.ascontiguousarray(np.broadcast_to(np.asarray(bound, dtype=float), Y.shape))
+        return Phi, Y, B
+
+    def _slow_path(self, phi, y, bound):
+        """Row by row, for calls in which some strip empties the set ("status" and "reset")."""
+        Phi, Y, B = self._rows(phi, y, bound)
+        out = np.empty(Y.shape[0], dtype=np.int8)
+        for i in range(Y.shape[0]):
+            code = self._one_row(Phi[i], Y[i], B[i])
+            if code == Status.INCONSISTENT and self._policy == "reset":
+                self.ellipsoid.reset()
+                self.polytope.reset()
+                code = self._one_row(Phi[i], Y[i], B[i])
+                code = Status.RESET if code != Status.INCONSISTENT else Status.INCONSISTENT
+            out[i] = code
+        self._after_update(out)
+        return out
+
+    def _one_row(self, phi, y, b):
+        """Both parts on one strip; on inconsistency neither part changes."""
+        ell_before = self.ellipsoid.copy()
+        st_e = self.ellipsoid.update(phi, y, b)
+        if st_e == Status.INCONSISTENT:
+            return Status.INCONSISTENT
+        try:
+            st_p = self.polytope.update(phi, y, b)
+        except InconsistentDataError:
+            self.ellipsoid = ell_before
+            return Status.INCONSISTENT
+        return Status.UPDATED if Status.UPDATED in (st_e, st_p) else Status.NO_INFORMATION
+
+    def _after_update(self, st):
+        if self.prune_every is None:
+            return
+        self._since_prune += int(np.size(st))
+        if self._since_prune >= self.prune_every:
+            self._since_prune = 0
+            self.polytope.prune(ellipsoid=self.ellipsoid.ellipsoid())
+
+    def _validated_center(self):
+        t0 = time.perf_counter()
+        self.n_validations += 1
+        c = self.ellipsoid.center.copy()
+        Phi, lo, hi = self.polytope.strips
+        row = first_violated_strip(Phi, lo, hi, c, config.VALIDATION_TOL)
+        in_prior = self.prior.contains(c)
+        if row < 0 and in_prior:
+            self.last_solve = {"wall_s": time.perf_counter() - t0, "iterations": 0, "fallback": False,
+                               "violated_row": -1}
+            self.polytope.offer_witness(c)
+            return c
+        self.n_fallbacks += 1
+        centre, _ = self.polytope.chebyshev_center(reference=c)
+        lp = self.polytope.last_solve
+        self.last_solve = {"wall_s": time.perf_counter() - t0, "iterations": int(lp.get("iterations", 0)),
+                           "fallback": True, "violated_row": int(row)}
+        return np.asarray(centre, dtype=float).copy()

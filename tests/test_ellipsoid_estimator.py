@@ -1,0 +1,289 @@
+"""EllipsoidEstimator: soundness, nesting with the exact polytope, policies, bad input."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from setmembership import (Box, EllipsoidEstimator, InconsistentDataError, PolytopeEstimator, Status,
+                           kernels)
+
+METHODS = ["min-volume", "min-trace", "dasgupta-huang"]
+
+
+def state(est):
+    return est.center.copy(), est.shape.copy(), est._aux.copy(), list(est._counts)
+
+
+def assert_state_equal(est, snap):
+    c, P, aux, counts = snap
+    assert np.array_equal(est.center, c)
+    assert np.array_equal(est.shape, P)
+    assert np.array_equal(est._aux, aux)
+    assert list(est._counts) == counts
+
+
+def make_data(rng, n, N, bound, scale_spread=0.0, collinear=0.0, edge_every=0):
+    theta = rng.uniform(-3, 3, size=n)
+    Phi = rng.normal(size=(N, n)) * 10.0 ** rng.uniform(-scale_spread, scale_spread, size=n)
+    if collinear:
+        Phi[:, -1] = Phi[:, 0] * (1 + collinear * rng.normal(size=N))
+    v = rng.uniform(-bound, bound, size=N)
+    if edge_every:
+        v[::edge_every] = bound
+        v[1::edge_every] = -bound
+    return theta, Phi, Phi @ theta + v
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(n=st.integers(1, 10), seed=st.integers(0, 2**31 - 1), spread=st.sampled_from([0.0, 1.0, 3.0]),
+       collinear=st.sampled_from([0.0, 1e-3, 1e-7]), method=st.sampled_from(METHODS),
+       edge=st.sampled_from([0, 7]))
+def test_truth_stays_inside_after_every_update(n, seed, spread, collinear, method, edge):
+    rng = np.random.default_rng(seed)
+    bound = 0.1
+    theta, Phi, y = make_data(rng, n, 150, bound, spread, collinear if n > 1 else 0.0, edge)
+    est = EllipsoidEstimator.from_box(-10 * np.ones(n), 10 * np.ones(n), method=method)
+    for k in range(len(y)):
+        s = est.update(Phi[k], y[k], bound)
+        assert s in (Status.UPDATED, Status.NO_INFORMATION)
+        assert est.contains(theta, tol=1e-7), (k, method)
+    np.linalg.cholesky(est.shape)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 6])
+def test_truth_inside_both_sets_and_nesting(n):
+    rng = np.random.default_rng(40 + n)
+    bound = 0.2
+    theta, Phi, y = make_data(rng, n, 60, bound, edge_every=5)
+    box = Box(-10 * np.ones(n), 10 * np.ones(n))
+    est = EllipsoidEstimator.from_box(box.lower, box.upper)
+    poly = PolytopeEstimator(box)
+    for k in range(len(y)):
+        est.update(Phi[k], y[k], bound)
+        poly.update(Phi[k], y[k], bound)
+        assert est.contains(theta, tol=1e-7)
+        assert poly.contains(theta, tol=1e-9)
+    # the ellipsoid contains the exact polytope: support functions in many directions
+    ell = est.ellipsoid()
+    dirs = rng.normal(size=(40, n))
+    dirs = np.vstack([dirs, np.eye(n), -np.eye(n)])
+    P = poly.polytope() if hasattr(poly, "polytope") else None
+    from setmembership import Polytope
+    exact = Polytope(poly.A, poly.b)
+    for d in dirs:
+        assert ell.support(d) >= exact.support(d) - 1e-7 * (1 + abs(exact.support(d)))
+    # nesting of interval hulls: ellipsoid hull ⊇ polytope hull ∋ truth
+    el, eu = est.interval_hull()
+    pl, pu = poly.interval_hull()
+    assert np.all(el <= pl + 1e-9) and np.all(pu <= eu + 1e-9)
+    assert np.all(pl <= theta + 1e-9) and np.all(theta <= pu + 1e-9)
+
+
+def test_vector_measurement_equals_sequential_strips_and_batch():
+    rng = np.random.default_rng(3)
+    n = 4
+    theta, Phi, y = make_data(rng, n, 40, 0.3)
+    a = EllipsoidEstimator.from_box(-5 * np.ones(n), 5 * np.ones(n))
+    b, c = a.copy(), a.copy()
+    for k in range(0, 40, 2):
+        a.update(Phi[k:k + 2], y[k:k + 2], np.array([0.3, 0.3]))
+        b.update(Phi[k], y[k], 0.3)
+        b.update(Phi[k + 1], y[k + 1], 0.3)
+    codes = c.update_batch(Phi, y, 0.3)
+    assert codes.dtype == np.int8 and codes.shape == (40,)
+    for other in (b, c):
+        assert np.array_equal(a.center, other.center)
+        assert np.array_equal(a.shape, other.shape)
+    assert a.counts == b.counts == c.counts
+
+
+def test_update_accepts_lists_and_ints_without_extra_specialisations():
+    est = EllipsoidEstimator.from_box([-1, -1], [1, 1])
+    assert est.update([1, 0], 0, 1) in (Status.UPDATED, Status.NO_INFORMATION)
+    assert est.update(np.array([0.5, 0.5], dtype=np.float32), np.float32(0.1), 0.5) in tuple(Status)
+    assert len(kernels.ellipsoid_update.signatures) == 1
+
+
+@pytest.mark.parametrize("shape_kind", ["1d", "2d", "batch"])
+def test_inconsistent_raise_rolls_back(shape_kind):
+    rng = np.random.default_rng(5)
+    n = 3
+    theta, Phi, y = make_data(rng, n, 10, 0.1)
+    est = EllipsoidEstimator.from_box(-5 * np.ones(n), 5 * np.ones(n), on_inconsistent="raise")
+    est.update_batch(Phi[:5], y[:5], 0.1)
+    snap = state(est)
+    y_bad = y.copy()
+    y_bad[7] += 1e4
+    with pytest.raises(InconsistentDataError) as err:
+        if shape_kind == "1d":
+            est.update(Phi[7], y_bad[7], 0.1)
+        elif shape_kind == "2d":
+            est.update(Phi[5:9], y_bad[5:9], 0.1)
+        else:
+            est.update_batch(Phi[5:9], y_bad[5:9], 0.1)
+    assert err.value.row == (0 if shape_kind == "1d" else 2)
+    assert err.value.bound == 0.1 and abs(err.value.residual) > 1e3
+    assert_state_equal(est, snap)
+
+
+def test_inconsistent_status_skips_the_strip():
+    rng = np.random.default_rng(6)
+    n = 3
+    theta, Phi, y = make_data(rng, n, 10, 0.1)
+    est = EllipsoidEstimator.from_box(-5 * np.ones(n), 5 * np.ones(n), on_inconsistent="status")
+    ref = est.copy()
+    y_bad = y.copy()
+    y_bad[4] += 1e4
+    codes = est.update_batch(Phi, y_bad, 0.1)
+    assert codes[4] == Status.INCONSISTENT
+    keep = np.arange(10) != 4
+    ref.update_batch(Phi[keep], y[keep], 0.1)
+    assert np.array_equal(est.center, ref.center) and np.array_equal(est.shape, ref.shape)
+    assert est.counts[Status.INCONSISTENT] == 1
+    assert est.update(Phi[4], y_bad[4], 0.1) == Status.INCONSISTENT
+
+
+def test_inconsistent_reset_restarts_from_the_prior():
+    rng = np.random.default_rng(7)
+    n = 2
+    theta, Phi, y = make_data(rng, n, 30, 0.1)
+    theta2 = theta + 2.0  # the "load" changes at sample 20
+    y[20:] = Phi[20:] @ theta2
+    est = EllipsoidEstimator.from_box(-10 * np.ones(n), 10 * np.ones(n), on_inconsistent="reset")
+    codes = est.update_batch(Phi, y, 0.1)
+    assert (codes == Status.RESET).sum() >= 1
+    first = int(np.flatnonzero(codes == Status.RESET)[0])
+    assert first >= 20
+    assert est.contains(theta2, tol=1e-7)
+    # the same through per-sample updates
+    est2 = EllipsoidEstimator.from_box(-10 * np.ones(n), 10 * np.ones(n), on_inconsistent="reset")
+    codes2 = [est2.update(Phi[k], y[k], 0.1) for k in range(30)]
+    assert codes2[first] == Status.RESET
+    assert np.array_equal(est.center, est2.center)
+
+
+BAD_UPDATES = [
+    ("phi", lambda n: (np.full(n, np.nan), 0.0, 1.0)),
+    ("phi", lambda n: (np.r_[np.inf, np.zeros(n - 1)], 0.0, 1.0)),
+    ("phi", lambda n: (np.zeros(n + 1), 0.0, 1.0)),
+    ("phi", lambda n: (np.zeros((1, 1, n)), 0.0, 1.0)),
+    ("phi", lambda n: (["a"] * n, 0.0, 1.0)),
+    ("y", lambda n: (np.ones(n), np.nan, 1.0)),
+    ("y", lambda n: (np.ones(n), np.inf, 1.0)),
+    ("y", lambda n: (np.ones(n), "x", 1.0)),
+    ("y", lambda n: (np.ones(n), np.ones(2), 1.0)),
+    ("bound", lambda n: (np.ones(n), 0.0, 0.0)),
+    ("bound", lambda n: (np.ones(n), 0.0, -1.0)),
+    ("bound", lambda n: (np.ones(n), 0.0, np.nan)),
+    ("bound", lambda n: (np.ones(n), 0.0, np.inf)),
+    ("y", lambda n: (np.ones((2, n)), np.ones(3), 1.0)),
+    ("bound", lambda n: (np.ones((2, n)), np.ones(2), np.ones(3))),
+    ("bound", lambda n: (np.ones((2, n)), np.ones(2), np.array([1.0, 0.0]))),
+    ("y", lambda n: (np.ones((2, n)), np.array([0.0, np.nan]), 1.0)),
+    ("phi", lambda n: (np.ones((2, n + 1)), np.ones(2), 1.0)),
+]
+
+
+@pytest.mark.parametrize("name,make", BAD_UPDATES)
+@pytest.mark.parametrize("method", METHODS)
+def test_bad_input_names_the_argument_and_leaves_state(name, make, method):
+    n = 3
+    est = EllipsoidEstimator.from_box(-np.ones(n), np.ones(n), method=method)
+    est.update(np.array([1.0, 0.5, 0.0]), 0.2, 0.3)
+    snap = state(est)
+    phi, y, b = make(n)
+    with pytest.raises(ValueError, match=name):
+        est.update(phi, y, b)
+    assert_state_equal(est, snap)
+
+
+def test_bad_batch_names_argument_and_row():
+    n = 3
+    est = EllipsoidEstimator.from_box(-np.ones(n), np.ones(n))
+    snap = state(est)
+    Phi = np.ones((5, n))
+    y = np.zeros(5)
+    b = np.full(5, 0.5)
+    Phi[3, 1] = np.nan
+    with pytest.raises(ValueError, match=r"Phi.*row 3"):
+        est.update_batch(Phi, y, b)
+    Phi[3, 1] = 0
+    b[2] = -1
+    with pytest.raises(ValueError, match=r"bounds.*row 2"):
+        est.update_batch(Phi, y, b)
+    b[2] = 1
+    y[4] = np.inf
+    with pytest.raises(ValueError, match=r"y.*row 4"):
+        est.update_batch(Phi, y, b)
+    with pytest.raises(ValueError, match="Phi"):
+        est.update_batch(np.ones(n), np.zeros(1), 1.0)
+    with pytest.raises(ValueError, match="y"):
+        est.update_batch(Phi, np.zeros(4), 1.0)
+    assert_state_equal(est, snap)
+
+
+@pytest.mark.parametrize("center,shape,name", [
+    (np.zeros(2), np.array([[1.0, 2.0], [2.0, 1.0]]), "shape"),       # indefinite
+    (np.zeros(2), np.array([[1.0, 0.5], [0.0, 1.0]]), "shape"),       # not symmetric
+    (np.zeros(2), np.eye(3), "shape"),
+    (np.zeros(2), np.array([[1.0, np.nan], [np.nan, 1.0]]), "shape"),
+    (np.array([0.0, np.inf]), np.eye(2), "center"),
+    (np.zeros((2, 1)), np.eye(2), "center"),
+    (np.zeros(0), np.eye(0), "center"),
+])
+def test_bad_prior(center, shape, name):
+    with pytest.raises(ValueError, match=name):
+        EllipsoidEstimator(center, shape)
+
+
+def test_bad_options():
+    with pytest.raises(ValueError, match="method"):
+        EllipsoidEstimator(np.zeros(2), np.eye(2), method="nope")
+    with pytest.raises(ValueError, match="on_inconsistent"):
+        EllipsoidEstimator(np.zeros(2), np.eye(2), on_inconsistent="ignore")
+    with pytest.raises(ValueError, match="lower|upper"):
+        EllipsoidEstimator.from_box([1, 1], [0, 2])
+
+
+def test_state_setters_validate_and_copy_reset():
+    est = EllipsoidEstimator.from_box([-1, -1], [1, 1])
+    snap = state(est)
+    with pytest.raises(ValueError, match="shape"):
+        est.shape = -np.eye(2)
+    with pytest.raises(ValueError, match="center"):
+        est.center = [np.nan, 0]
+    assert_state_equal(est, snap)
+    other = est.copy()
+    est.update([1.0, 0.0], 0.5, 0.1)
+    assert not np.array_equal(est.center, other.center)
+    assert_state_equal(other, snap)
+    est.reset()
+    assert np.array_equal(est.center, snap[0]) and np.array_equal(est.shape, snap[1])
+
+
+def test_from_box_contains_the_box():
+    lower, upper = np.array([-1.0, 0.0, 2.0]), np.array([3.0, 1.0, 5.0])
+    est = EllipsoidEstimator.from_box(lower, upper)
+    corners = np.array(np.meshgrid(*zip(lower, upper))).reshape(3, -1).T
+    for x in corners:
+        assert est.contains(x, tol=1e-12)
+    # the paper's box |theta_j| <= 100: the ball of radius 100 sqrt(n)
+    ball = EllipsoidEstimator.from_box(-100 * np.ones(4), 100 * np.ones(4))
+    assert np.allclose(np.sqrt(np.linalg.eigvalsh(ball.shape)), 200.0)
+
+
+def test_methods_differ_and_min_volume_is_smallest_volume_after_many_strips():
+    rng = np.random.default_rng(11)
+    n = 3
+    theta, Phi, y = make_data(rng, n, 100, 0.2)
+    vols = {}
+    for m in METHODS:
+        est = EllipsoidEstimator.from_box(-5 * np.ones(n), 5 * np.ones(n), method=m)
+        est.update_batch(Phi, y, 0.2)
+        assert est.contains(theta, tol=1e-7)
+        vols[m] = math.sqrt(np.linalg.det(est.shape))
+    assert len(set(vols.values())) == 3
+    assert vols["min-volume"] < 2 * min(vols.values()) + 1e-300

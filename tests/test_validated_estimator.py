@@ -1,0 +1,127 @@
+"""ValidatedEstimator: ellipsoid every sample, centres validated, LP fallback."""
+
+import numpy as np
+import pytest
+
+from setmembership import Box, InconsistentDataError, Polytope, Status, ValidatedEstimator
+from setmembership.estimators.validated import first_violated_strip
+
+
+def data(seed, n=4, N=120, bound=0.2):
+    rng = np.random.default_rng(seed)
+    theta = rng.uniform(-3, 3, n)
+    Phi = rng.normal(size=(N, n))
+    return theta, Phi, Phi @ theta + rng.uniform(-bound, bound, N)
+
+
+def test_first_violated_strip_matches_numpy():
+    rng = np.random.default_rng(0)
+    Phi = rng.normal(size=(50, 3))
+    x = rng.normal(size=3)
+    v = Phi @ x
+    lo, hi = v - 0.1, v + 0.1
+    assert first_violated_strip(Phi, lo, hi, x, 0.0) == -1
+    hi[17] = v[17] - 1e-3
+    lo[30] = v[30] + 1e-3
+    assert first_violated_strip(Phi, lo, hi, x, 0.0) == 17
+    hi[17] = np.inf
+    assert first_violated_strip(Phi, lo, hi, x, 0.0) == 30
+    lo[30] = -np.inf
+    assert first_violated_strip(Phi, lo, hi, x, 0.0) == -1
+
+
+def test_centre_is_always_unfalsified_and_counters_add_up():
+    theta, Phi, y = data(1)
+    n = theta.size
+    est = ValidatedEstimator(Box(-10 * np.ones(n), 10 * np.ones(n)))
+    for k in range(0, len(y), 2):
+        st = est.update(Phi[k:k + 2], y[k:k + 2], 0.2)
+        assert st.shape == (2,)
+        c = est.center
+        assert est.contains(c, tol=1e-7)            # unfalsified by every stored strip
+        assert est.ellipsoid.contains(theta, tol=1e-7)
+        assert est.contains(theta, tol=1e-9)
+        if est.last_solve["fallback"]:
+            assert est.last_solve["violated_row"] >= 0 or not est.prior.contains(est.ellipsoid.center)
+        else:
+            assert np.array_equal(c, est.ellipsoid.center)
+    assert est.n_validations == len(y) // 2
+    assert 0 < est.n_fallbacks < est.n_validations
+    assert np.linalg.norm(est.center - theta) < 0.2 * np.linalg.norm(theta)
+
+
+def test_centre_is_cached_until_new_data():
+    theta, Phi, y = data(2)
+    est = ValidatedEstimator(Box(-10 * np.ones(4), 10 * np.ones(4)))
+    est.update_batch(Phi[:20], y[:20], 0.2)
+    c1 = est.center
+    c2 = est.center
+    assert np.array_equal(c1, c2) and est.n_validations == 1
+    est.update(Phi[20], y[20], 0.2)
+    est.center
+    assert est.n_validations == 2
+
+
+def test_raise_policy_rolls_back_both_parts():
+    theta, Phi, y = data(3)
+    est = ValidatedEstimator(Box(-10 * np.ones(4), 10 * np.ones(4)), on_inconsistent="raise")
+    est.update_batch(Phi[:30], y[:30], 0.2)
+    c, P, m = est.ellipsoid.center.copy(), est.ellipsoid.shape.copy(), est.n_strips
+    y_bad = y[30:34].copy()
+    y_bad[2] += 1e4
+    with pytest.raises(InconsistentDataError) as err:
+        est.update_batch(Phi[30:34], y_bad, 0.2)
+    assert err.value.row == 2
+    assert np.array_equal(est.ellipsoid.center, c) and np.array_equal(est.ellipsoid.shape, P)
+    assert est.n_strips == m
+
+
+def test_inconsistency_only_the_exact_part_sees():
+    """Two contradicting strips that both cut the (large) ellipsoid: only the polytope knows."""
+    est = ValidatedEstimator(Box(-10 * np.ones(2), 10 * np.ones(2)), on_inconsistent="status")
+    assert est.update(np.array([1.0, 0.0]), 0.0, 0.1) == Status.UPDATED
+    st = est.update(np.array([1.0, 0.0]), 1.0, 0.1)   # |theta_1| <= 0.1 and |theta_1 - 1| <= 0.1
+    assert st == Status.INCONSISTENT
+    assert est.n_strips == 1
+    # the ellipsoid did not take the skipped strip either
+    assert est.ellipsoid.contains([0.05, 0.0])
+
+
+def test_reset_policy_restarts_both_parts():
+    theta, Phi, y = data(4, n=2, N=60)
+    y[30:] = Phi[30:] @ (theta + 3.0)
+    est = ValidatedEstimator(Box(-10 * np.ones(2), 10 * np.ones(2)), on_inconsistent="reset")
+    st = est.update_batch(Phi, y, 0.2)
+    first = int(np.flatnonzero(st == Status.RESET)[0])
+    assert first >= 30
+    assert est.contains(theta + 3.0)
+    assert est.ellipsoid.contains(theta + 3.0, tol=1e-7)
+    assert est.n_strips <= 60 - first
+
+
+def test_reset_with_centre_and_prune():
+    theta, Phi, y = data(5, N=400)
+    est = ValidatedEstimator(Box(-10 * np.ones(4), 10 * np.ones(4)), prune_every=100)
+    est.update_batch(Phi, y, 0.2)
+    assert est.n_strips < 400
+    assert est.contains(theta)
+    est.reset(center=theta)
+    assert est.n_strips == 0
+    assert np.array_equal(est.ellipsoid.center, theta)
+    corners = np.array(np.meshgrid(*[[-10, 10]] * 4)).reshape(4, -1).T
+    assert all(est.ellipsoid.contains(x, tol=1e-12) for x in corners)
+
+
+def test_polytope_prior_and_bad_input():
+    A = np.vstack([np.eye(2), -np.eye(2), [[1.0, 1.0]]])
+    b = np.array([5.0, 5.0, 5.0, 5.0, 3.0])
+    est = ValidatedEstimator(Polytope(A, b))
+    with pytest.raises(ValueError, match="bound"):
+        est.update(np.ones(2), 0.0, -1.0)
+    with pytest.raises(ValueError, match="phi"):
+        est.update(np.ones(3), 0.0, 1.0)
+    assert est.n_strips == 0
+    with pytest.raises(ValueError, match="prior"):
+        ValidatedEstimator(np.eye(2))
+    with pytest.raises(ValueError, match="on_inconsistent"):
+        ValidatedEstimator(Box([0, 0], [1, 1]), on_inconsistent="nope")
