@@ -213,7 +213,7 @@ def test_rows_kernel_rolls_back_on_inconsistent_row():
 
 
 @numba.njit
-def _user_loop(center, shape, aux, theta, n_strips, bound, seed, work):
+def _user_loop(center, shape, aux, theta, n_strips, bound, seed, work, edges=True):
     """A user's own jitted loop: random strips around the truth, soundness checked inside."""
     np.random.seed(seed)
     n = center.shape[0]
@@ -226,7 +226,7 @@ def _user_loop(center, shape, aux, theta, n_strips, bound, seed, work):
         if k % 7 == 0:  # nearly collinear rows, badly scaled
             phi[0] = 1e3 * phi[1] + 1e-3 * phi[0]
         v = (2.0 * np.random.random() - 1.0) * bound
-        if k % 5 == 0:
+        if edges and k % 5 == 0:
             v = bound if k % 10 == 0 else -bound
         y = v
         for j in range(n):
@@ -250,12 +250,15 @@ def _user_loop(center, shape, aux, theta, n_strips, bound, seed, work):
     return -1, worst, min_diag
 
 
+@pytest.mark.parametrize("edges", [True, False])
 @pytest.mark.parametrize("n", [2, 4, 10])
-def test_million_strips_in_a_user_jitted_loop(n):
+def test_million_strips_in_a_user_jitted_loop(n, edges):
+    """10^6 strips, noise uniform in the bound; with ``edges`` every 5th exactly at +-bound
+    (which pins the feasible set to the truth: the ellipsoid collapses to rounding level)."""
     rng = np.random.default_rng(n)
     theta = rng.uniform(-5, 5, size=n)
     center, shape, aux = np.zeros(n), np.eye(n) * 100.0 * n, np.ones(1)
-    stopped, worst, min_diag = _user_loop(center, shape, aux, theta, 1_000_000, 0.1, n, K.workspace(n))
+    stopped, worst, min_diag = _user_loop(center, shape, aux, theta, 1_000_000, 0.1, n, K.workspace(n), edges)
     assert stopped == -1
     assert worst <= 1.0 + 1e-6          # the truth never left the ellipsoid
     assert min_diag > 0
