@@ -64,7 +64,7 @@ def arx_regressor_into(y_past, u_past, out):
 
 @numba.njit(cache=True)
 def arx_record_into(u, y, na, nb, delay, start, out):
-    """Write the regressor rows of samples ``k = start ... N-1`` of a record into ``out``.
+    """Write the regressor rows of samples ``k = start, ..., N-1`` of a record into ``out``.
 
     Row ``k - start`` is ``phi_k``; values before index 0 are zero.
 
