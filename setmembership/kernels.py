@@ -78,6 +78,15 @@ _TRACE_BISECTIONS = 200
 _ROUNDING_GUARD = config.ROUNDING_GUARD
 _UNIT_ROUNDOFF = 2.0 ** -53
 
+# The kernels that take arrays are compiled with ``_nrt=False`` (numba's
+# reference-counting runtime off). They never allocate, so they do not need it,
+# and without it the arguments and the row views ``Phi[i]`` are not
+# reference-counted: with it every strip paid for about eight atomic
+# increments/decrements of the arrays' reference counts, most of the cost of an
+# update for small ``n`` (n = 4 in a batch: about 90 ns per strip with them,
+# under 30 ns without). Callers compiled with the runtime (users' loops, the
+# simulator) call them as before.
+
 
 def workspace_size(n):
     """Length of the scratch array needed by the kernels for ``n`` parameters."""
@@ -251,7 +260,7 @@ def dasgupta_huang_weight(g_dh, eps2, bound2, sigma2, max_weight):
     return nu
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def apply_weight(center, shape, pphi, g_abs, eps, bound, rho, inflation):
     """Apply one member of the Fogel-Huang family in place.
 
@@ -319,7 +328,7 @@ def apply_weight(center, shape, pphi, g_abs, eps, bound, rho, inflation):
     return s2
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def strip_contains(phi, y, bound, theta, slack):
     """True when :math:`|y - \\varphi^T\\theta| \\le \\gamma + \\text{slack}`.
 
@@ -340,7 +349,7 @@ def strip_contains(phi, y, bound, theta, slack):
     return abs(r) <= bound + slack
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def ellipsoid_update(center, shape, aux, phi, y, bound, method, tighten, inflation, work):
     """Intersect the ellipsoid with one strip and replace it by an outer bound.
 
@@ -455,7 +464,7 @@ def ellipsoid_update(center, shape, aux, phi, y, bound, method, tighten, inflati
     return UPDATED
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)
 def ellipsoid_update_rows(center, shape, aux, Phi, y, bounds, method, tighten, inflation,
                           stop_on_inconsistent, rollback, statuses, work):
     """Apply :func:`ellipsoid_update` to each row of ``Phi`` in turn.
