@@ -1,0 +1,298 @@
+"""Ellipsoid against exact polytope: how much accuracy does the O(n^2) recursion give up?
+
+:func:`compare` runs random trials of a plant with bounded noise. In each trial
+the same strips are fed to an
+:class:`~setmembership.estimators.ellipsoid.EllipsoidEstimator` (Fogel-Huang
+min-volume) and to a :class:`~setmembership.estimators.polytope.PolytopeEstimator`
+(the exact feasible set), and it measures
+
+* the volume ratio ellipsoid / polytope (exact polytope volume,
+  :meth:`setmembership.sets.Polytope.volume`, in low dimension);
+* the interval-hull width ratio per parameter (ellipsoid / polytope; >= 1
+  since the ellipsoid contains the polytope), at checkpoints along the record;
+* the relative error :math:`\\lVert c - \\theta\\rVert / \\lVert\\theta\\rVert` of
+  three centres: the ellipsoid centre, the LP inscribed-ball (Chebyshev) centre
+  and the midpoint of the polytope's interval hull;
+* whether each set contains the true parameter;
+* the time per sample of each estimator (both fed with ``update_batch``: the
+  ellipsoid's recursion then runs in one numba loop) and of one LP centre.
+
+Plants: ``"arx"`` -- a 4-parameter ARX model (``na = nb = 2``, random stable
+poles, random input, uniform equation error ``|v| <= noise``); ``"arm"`` -- the
+two-link arm's regressor at random states (a random load ``me``, ``Ie``), the
+joint torques with uniform noise ``|v_i| <= noise``.
+
+Trials are independent and seeded deterministically (trial ``i`` uses
+``numpy.random.default_rng([seed, i])``), so the results do not depend on the
+executor or on the order in which trials finish.
+
+Executors. Any :class:`concurrent.futures.Executor` works: the default is a
+:class:`~concurrent.futures.ProcessPoolExecutor`; on a cluster pass e.g.
+``distributed.Client(...).get_executor()`` (dask.distributed) or another
+``concurrent.futures``-compatible executor (Ray provides one in recent
+versions); :class:`SerialExecutor` runs in the calling process. The trial
+function :func:`run_trial` is a plain module-level function of plain
+arguments, so it pickles to any worker that can import ``setmembership``.
+"""
+
+import json
+import math
+import os
+import time
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+
+import numpy as np
+
+__all__ = ["PLANTS", "DEFAULT_NOISE", "SerialExecutor", "run_trial", "compare", "write_outputs"]
+
+#: Plants :func:`compare` knows.
+PLANTS = ("arx", "arm")
+
+#: Default noise bound per plant (ARX: output units; arm: N m).
+DEFAULT_NOISE = {"arx": 0.1, "arm": 2.0}
+
+
+class SerialExecutor(Executor):
+    """A :class:`concurrent.futures.Executor` that runs each task at once in the calling process."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        """Run ``fn(*args, **kwargs)`` now; return a completed :class:`~concurrent.futures.Future`."""
+        fut = Future()
+        try:
+            fut.set_result(fn(*args, **kwargs))
+        except BaseException as exc:  # delivered through the future, as a pool would
+            fut.set_exception(exc)
+        return fut
+
+
+def _checkpoints(samples):
+    pts = sorted({int(round(x)) for x in np.geomspace(10, samples, 8) if 10 <= x <= samples} | {samples})
+    return [p for p in pts if p >= 2]
+
+
+def _arx_data(rng, samples, noise):
+    from .plants.arx import ARXModel
+
+    model = ARXModel(2, 2)
+    # random stable poles (real or a complex pair), random zeros' gains
+    r = rng.uniform(0.3, 0.9)
+    w = rng.uniform(0.0, math.pi)
+    a = np.array([-2.0 * r * math.cos(w), r * r])
+    b = rng.uniform(0.5, 1.5, size=2) * rng.choice([-1.0, 1.0], size=2)
+    theta = np.concatenate([a, b])
+    u = rng.uniform(-1.0, 1.0, size=samples + model.n_lag)
+    v = rng.uniform(-noise, noise, size=u.size)
+    y = model.simulate(theta, u, v)
+    Phi, yy = model.record(u, y)
+    Phi, yy = Phi[:samples], yy[:samples]
+    lower, upper = np.full(4, -10.0), np.full(4, 10.0)
+    return theta, Phi, yy, np.full(yy.size, float(noise)), lower, upper, 1
+
+
+def _arm_data(rng, samples, noise):
+    from .plants.two_link import TwoLinkArm, theta_from_physical
+
+    arm = TwoLinkArm()
+    me = rng.uniform(1.0, 20.0)
+    theta = theta_from_physical(me=me, Ie=0.125 * me)
+    q = rng.uniform(-math.pi, math.pi, size=(samples, 2))
+    qd = rng.uniform(-2.0, 2.0, size=(samples, 2))
+    qdd = rng.uniform(-5.0, 5.0, size=(samples, 2))
+    tau = np.array([arm.inverse_dynamics(theta, q[k], qd[k], qdd[k]) for k in range(samples)])
+    tau += rng.uniform(-noise, noise, size=tau.shape)
+    Phi, y = arm.record(q, qd, qdd, tau)
+    lower, upper = TwoLinkArm.physical_prior_box()
+    return theta, Phi, y, np.full(y.size, float(noise)), lower, upper, 2
+
+
+def run_trial(plant, samples, noise, seed, trial, checkpoints, projection_dims=((0, 1), (2, 3))):
+    """One random trial (module-level so that any executor can pickle it).
+
+    Parameters
+    ----------
+    plant : {"arx", "arm"}
+    samples : int
+        Samples in the record (the arm gives two strips per sample).
+    noise : float
+        Noise bound.
+    seed, trial : int
+        The trial's generator is ``numpy.random.default_rng([seed, trial])``.
+    checkpoints : sequence of int
+        Sample counts at which the interval-hull widths are compared.
+    projection_dims : sequence of (int, int)
+        Projections returned for plotting (trial 0 only).
+
+    Returns
+    -------
+    dict
+        Plain lists and floats: ``theta``, ``width_ratio`` (checkpoints x n),
+        ``volume_ratio`` (None when not computable), ``centre_error``
+        (``ellipsoid``, ``lp_chebyshev``, ``hull_midpoint``), ``contains_ellipsoid``,
+        ``contains_polytope``, ``ellipsoid_s_per_sample``, ``polytope_s_per_sample``,
+        ``lp_centre_s``, ``projection`` (trial 0).
+    """
+    from .estimators.ellipsoid import EllipsoidEstimator
+    from .estimators.polytope import PolytopeEstimator
+    from .sets import Box, Polytope
+
+    rng = np.random.default_rng([int(seed), int(trial)])
+    data = _arx_data if plant == "arx" else _arm_data
+    theta, Phi, y, bounds, lower, upper, rows_per_sample = data(rng, int(samples), float(noise))
+    ell = EllipsoidEstimator.from_box(lower, upper, on_inconsistent="status")
+    poly = PolytopeEstimator(Box(lower, upper), on_inconsistent="status")
+    ratios, t_ell, t_poly, fed = [], 0.0, 0.0, 0
+    for cp in checkpoints:
+        rows = slice(fed * rows_per_sample, cp * rows_per_sample)
+        t0 = time.perf_counter()
+        ell.update_batch(Phi[rows], y[rows], bounds[rows])  # the same recursion, one numba loop
+        t1 = time.perf_counter()
+        poly.update_batch(Phi[rows], y[rows], bounds[rows])
+        t2 = time.perf_counter()
+        t_ell += t1 - t0
+        t_poly += t2 - t1
+        fed = cp
+        el, eu = ell.interval_hull()
+        pl, pu = poly.interval_hull()
+        ratios.append(((eu - el) / np.maximum(pu - pl, 1e-300)).tolist())
+    t0 = time.perf_counter()
+    cheb, _ = poly.chebyshev_center()
+    t_lp = time.perf_counter() - t0
+    mid = poly.minimax_center()
+    P = Polytope(poly.A, poly.b)
+    try:
+        vp = P.volume()
+        vr = float(ell.ellipsoid().volume() / vp) if vp > 0 else None
+    except Exception:  # too many vertices / degenerate: not computable here
+        vr = None
+    nrm = float(np.linalg.norm(theta))
+    out = {
+        "trial": int(trial), "theta": theta.tolist(), "width_ratio": ratios, "volume_ratio": vr,
+        "centre_error": {"ellipsoid": float(np.linalg.norm(ell.center - theta) / nrm),
+                         "lp_chebyshev": float(np.linalg.norm(cheb - theta) / nrm),
+                         "hull_midpoint": float(np.linalg.norm(mid - theta) / nrm)},
+        "contains_ellipsoid": bool(ell.contains(theta)), "contains_polytope": bool(poly.contains(theta)),
+        "ellipsoid_s_per_sample": t_ell / samples, "polytope_s_per_sample": t_poly / samples,
+        "lp_centre_s": t_lp, "projection": None,
+    }
+    if trial == 0:
+        out["projection"] = [{"dims": list(d), "samples": int(samples),
+                              "ellipse": ell.ellipsoid().project(list(d)).boundary(120).tolist(),
+                              "polygon": P.project(list(d)).boundary(200).tolist(),
+                              "truth": theta[list(d)].tolist()} for d in projection_dims]
+    return out
+
+
+def compare(plant="arx", trials=20, samples=200, noise=None, seed=0, executor=None, workers=None,
+            progress=None):
+    """Ellipsoid vs exact polytope over random trials, on any ``concurrent.futures`` executor.
+
+    Parameters
+    ----------
+    plant : {"arx", "arm"}
+    trials : int
+        Number of random trials.
+    samples : int
+        Samples per trial.
+    noise : float, optional
+        Noise bound (default :data:`DEFAULT_NOISE`).
+    seed : int
+        Seed of the trials (trial ``i`` uses ``default_rng([seed, i])``).
+    executor : concurrent.futures.Executor, optional
+        Where the trials run. Default: a :class:`ProcessPoolExecutor` with
+        ``workers`` processes, created and shut down here. A caller-supplied
+        executor (e.g. ``distributed.Client().get_executor()``) is used as is
+        and not shut down.
+    workers : int, optional
+        Processes of the default pool.
+    progress : callable, optional
+        ``progress(done, total, text)`` after each finished trial.
+
+    Returns
+    -------
+    dict
+        ``plant``, ``trials``, ``samples``, ``noise``, ``seed``, ``checkpoints``,
+        ``summary`` (medians / extremes: ``volume_ratio_median``,
+        ``width_ratio_median``, ``width_ratio_min``, ``centre_error_median``,
+        ``contains_ellipsoid``, ``contains_polytope`` (all trials),
+        ``ellipsoid_s_per_sample``, ``polytope_s_per_sample``, ``lp_centre_s``),
+        ``width_ratio_vs_samples`` (``median``, ``min``, ``max`` per checkpoint
+        and parameter), ``projection`` (trial 0), ``per_trial`` (every trial's
+        result without the projection), ``wall_time_s``.
+    """
+    if plant not in PLANTS:
+        raise ValueError(f"plant must be one of {PLANTS}, got {plant!r}")
+    trials, samples = int(trials), int(samples)
+    if trials < 1 or samples < 2:
+        raise ValueError("trials must be >= 1 and samples >= 2")
+    noise = DEFAULT_NOISE[plant] if noise is None else float(noise)
+    if not (noise > 0 and math.isfinite(noise)):
+        raise ValueError(f"noise must be a positive finite number, got {noise}")
+    cps = _checkpoints(samples)
+    t_start = time.perf_counter()
+    own = executor is None
+    if own:
+        executor = ProcessPoolExecutor(max_workers=workers)
+    results = [None] * trials
+    try:
+        futs = {executor.submit(run_trial, plant, samples, noise, seed, i, cps): i for i in range(trials)}
+        for n_done, fut in enumerate(as_completed(futs), 1):
+            results[futs[fut]] = fut.result()
+            if progress is not None:
+                progress(n_done, trials, f"trial {futs[fut]}")
+    finally:
+        if own:
+            executor.shutdown()
+    W = np.array([r["width_ratio"] for r in results], dtype=float)  # trials x checkpoints x n
+    vr = [r["volume_ratio"] for r in results if r["volume_ratio"] is not None]
+    ce = {k: float(np.median([r["centre_error"][k] for r in results]))
+          for k in ("ellipsoid", "lp_chebyshev", "hull_midpoint")}
+    summary = {
+        "volume_ratio_median": float(np.median(vr)) if vr else None,
+        "volume_ratio_computed_trials": len(vr),
+        "width_ratio_median": np.median(W[:, -1], axis=0).tolist(),
+        "width_ratio_min": W[:, -1].min(axis=0).tolist(),
+        "width_ratio_max": W[:, -1].max(axis=0).tolist(),
+        "centre_error_median": ce,
+        "contains_ellipsoid": all(r["contains_ellipsoid"] for r in results),
+        "contains_polytope": all(r["contains_polytope"] for r in results),
+        "ellipsoid_s_per_sample": float(np.median([r["ellipsoid_s_per_sample"] for r in results])),
+        "polytope_s_per_sample": float(np.median([r["polytope_s_per_sample"] for r in results])),
+        "lp_centre_s": float(np.median([r["lp_centre_s"] for r in results])),
+    }
+    per_trial = [{k: v for k, v in r.items() if k != "projection"} for r in results]
+    return {
+        "plant": plant, "trials": trials, "samples": samples, "noise": noise, "seed": int(seed),
+        "checkpoints": cps, "summary": summary,
+        "width_ratio_vs_samples": {"median": np.median(W, axis=0).tolist(), "min": W.min(axis=0).tolist(),
+                                   "max": W.max(axis=0).tolist()},
+        "projection": results[0]["projection"], "per_trial": per_trial,
+        "wall_time_s": time.perf_counter() - t_start,
+    }
+
+
+def write_outputs(result, out, figures=True):
+    """Write ``compare.json`` (and ``compare.png``) of a :func:`compare` result into ``out``.
+
+    Parameters
+    ----------
+    result : dict
+        From :func:`compare`.
+    out : str
+        Directory (created).
+    figures : bool
+        Also write ``compare.png`` (needs matplotlib).
+
+    Returns
+    -------
+    list of str
+        File names written.
+    """
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, "compare.json"), "w") as fh:
+        json.dump(result, fh, indent=1, allow_nan=False)
+    files = ["compare.json"]
+    if figures:
+        from .plotting import compare_figure
+
+        files.append(compare_figure(result, os.path.join(out, "compare.png")))
+    return files

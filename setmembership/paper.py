@@ -1,0 +1,918 @@
+"""The seed paper's simulation (Tsao and Safonov; SPEC §4), reproduced with one call.
+
+:func:`reproduce` runs the paper's 5 s scenario (load switching between
+``me = 2`` and ``me = 20`` every 0.5 s, estimator reset at every switch) for the
+three actuators of the paper (ideal, 20 Hz, 5 Hz) with
+
+* the unfalsified controller with the paper's LP centre (Chebyshev centre of the
+  exact polytope, :class:`~setmembership.estimators.polytope.PolytopeEstimator`),
+* the unfalsified controller with the ellipsoid centre (this library's
+  proposal, :class:`~setmembership.estimators.ellipsoid.EllipsoidEstimator`)
+  and with the validated centre (``ValidatedEstimator``),
+* the Slotine-Li adaptive controller (the paper's baseline),
+* a Kalman-filter certainty-equivalence baseline (filterpy),
+
+each with both readings of the torque data (``"applied"``: the actuator's
+output; ``"commanded"``: the controller's output), and writes
+
+* ``metrics.json`` -- one entry per run (see :func:`run_metrics`), with
+  ``null`` wherever a number does not exist (an interval never reached because
+  the run blew up or was shortened; NaN is not valid JSON);
+* ``report.md`` -- each claim of the paper next to the measured value, with a
+  verdict *computed* from the metrics (:func:`evaluate_claims`), and the
+  readings taken where the paper is ambiguous;
+* PNG figures (:mod:`setmembership.plotting`).
+
+Budget. The LP runs dominate the cost (a few seconds each); they run on a
+process pool (``workers``) after the cheap runs have compiled the numba
+kernels in the parent process. With the ideal actuator the applied and the
+commanded torque are the same signal, so the commanded-torque LP and validated
+runs with the ideal actuator are shortened to :data:`SHORT_T_FINAL` (their
+metrics have ``null`` for the intervals not simulated); the report says so.
+"""
+
+import json
+import math
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from . import config
+
+__all__ = [
+    "PAPER",
+    "SHORT_T_FINAL",
+    "run_specs",
+    "run_one",
+    "run_metrics",
+    "evaluate_claims",
+    "render_report",
+    "claims_table",
+    "set_snapshots",
+    "reproduce",
+]
+
+#: What the paper reports (SPEC §4), as numbers the verdicts are computed against.
+PAPER = {
+    "falsifications_per_interval": (6, 18),
+    "kflop_per_ms": 0.8,
+    "interval_s": 0.5,
+}
+
+#: Horizon (s) of the shortened runs (see the module docstring).
+SHORT_T_FINAL = 1.0
+
+_ACTUATORS = (None, 20, 5)
+_TORQUES = ("applied", "commanded")
+_N_INTERVALS = 10
+
+
+def _label(spec):
+    act = "ideal" if spec["actuator_hz"] is None else f"{spec['actuator_hz']} Hz"
+    est = f"/{spec['estimator']}" if spec["estimator"] else ""
+    return f"{spec['controller']}{est} {act} {spec['torque_data']}"
+
+
+def run_specs(quick=False, t_final=5.0):
+    """The runs of the reproduction, cheapest first.
+
+    Parameters
+    ----------
+    quick : bool
+        Smoke run: every controller and actuator, applied torque only for the
+        LP/validated/Kalman runs, horizon :data:`SHORT_T_FINAL`.
+    t_final : float
+        Horizon of the full runs (s).
+
+    Returns
+    -------
+    list of dict
+        Keys ``controller``, ``estimator``, ``actuator_hz``, ``torque_data``,
+        ``t_final``, ``shortened`` (bool), ``heavy`` (bool: worth a worker).
+    """
+    specs = []
+
+    def add(controller, estimator, hz, torque, tf, heavy):
+        specs.append({"controller": controller, "estimator": estimator, "actuator_hz": hz,
+                      "torque_data": torque, "t_final": float(tf), "shortened": tf < t_final,
+                      "heavy": heavy})
+
+    short = min(SHORT_T_FINAL, t_final)
+    if quick:
+        t_final = short
+    for hz in _ACTUATORS:
+        for td in _TORQUES:
+            add("unfalsified", "ellipsoid", hz, td, t_final, False)
+            add("slotine-li", None, hz, td, t_final, False)
+    for hz in _ACTUATORS:
+        for td in _TORQUES:
+            if quick and td == "commanded" and hz is None:
+                continue
+            if quick and td == "commanded":
+                add("unfalsified", "lp", hz, td, t_final, False)
+                continue
+            tf = short if (td == "commanded" and hz is None) else t_final
+            add("kalman", None, hz, td, tf, True)
+            add("unfalsified", "validated", hz, td, tf, True)
+            add("unfalsified", "lp", hz, td, tf, True)
+    # the longest first on the pool
+    order = {"lp": 0, "validated": 1, None: 2, "ellipsoid": 3}
+    specs.sort(key=lambda s: (s["heavy"], -s["t_final"] if s["heavy"] else 0,
+                              order.get(s["estimator"], 2) if s["heavy"] else 0))
+    heavy = [s for s in specs if s["heavy"]]
+    heavy.sort(key=lambda s: (-s["t_final"], s["actuator_hz"] or 0, order.get(s["estimator"], 2)))
+    return [s for s in specs if not s["heavy"]] + heavy
+
+
+def _controller(spec):
+    from .control import KalmanEstimator, SlotineLiController, UnfalsifiedController, physical_prior
+    from .estimators.ellipsoid import EllipsoidEstimator
+    from .estimators.polytope import PolytopeEstimator
+    from .sets import Box
+
+    lo, up = physical_prior()
+    kind, est = spec["controller"], spec["estimator"]
+    if kind == "slotine-li":
+        return SlotineLiController()
+    if kind == "kalman":
+        kf = KalmanEstimator.from_box(lo, up, rows_per_sample=2)
+        return UnfalsifiedController(kf, switching="every-sample")
+    if est == "lp":
+        return UnfalsifiedController(PolytopeEstimator(Box(lo, up), on_inconsistent="status"))
+    if est == "ellipsoid":
+        return UnfalsifiedController(EllipsoidEstimator.from_box(lo, up, on_inconsistent="status"))
+    if est == "validated":
+        from .estimators.validated import ValidatedEstimator
+
+        return UnfalsifiedController(ValidatedEstimator(Box(lo, up), on_inconsistent="status"))
+    raise ValueError(f"unknown run {spec}")
+
+
+def run_one(spec):
+    """Simulate one run of :func:`run_specs`.
+
+    Parameters
+    ----------
+    spec : dict
+        One entry of :func:`run_specs`.
+
+    Returns
+    -------
+    result : SimulationResult or None
+        None when the controller could not be built or the simulation raised
+        (the reason is in ``extra["error"]``).
+    extra : dict
+        ``n_validations``, ``n_fallbacks`` (validated estimator), ``error``.
+    """
+    from .simulate import paper_scenario, simulate
+
+    extra = {"error": None, "n_validations": None, "n_fallbacks": None}
+    try:
+        ctl = _controller(spec)
+        sc = paper_scenario(actuator_hz=spec["actuator_hz"], torque_data=spec["torque_data"],
+                            t_final=spec["t_final"])
+        res = simulate(sc, ctl)
+    except Exception as exc:  # reported in metrics.json and report.md, never hidden
+        extra["error"] = f"{type(exc).__name__}: {exc}"
+        return None, extra
+    est = getattr(ctl, "estimator", None)
+    if est is not None and hasattr(est, "n_validations"):
+        extra["n_validations"] = int(est.n_validations)
+        extra["n_fallbacks"] = int(est.n_fallbacks)
+    return res, extra
+
+
+def _f(x):
+    """float or None (JSON has no NaN)."""
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _stored_rows(res):
+    """Stored strips (status UPDATED) since the last reset, at each sample: an LP size proxy."""
+    upd = (res.status == 0).sum(axis=1).astype(np.int64)
+    out = np.cumsum(upd)
+    ts = res.scenario.sample_time
+    for tr in res.reset_times:
+        k = int(round(tr / ts))
+        if 0 < k < out.size:
+            out[k:] -= out[k - 1]
+    return out
+
+
+def _lp_flops(res):
+    """Estimated flops of each LP centre computation.
+
+    A simplex iteration on an LP with ``K`` rows and ``c`` columns costs about
+    ``2 K c`` flops (dense pricing and ratio test). The Chebyshev LP has
+    ``c = n + 1 = 5`` columns, the tie-break LP ``2 n + 1 = 9``; we charge
+    ``2 K 7`` per iteration (HiGHS reports the iterations of both stages together),
+    with ``K = 8 + 2 m`` rows and ``m`` the strips stored since the last reset.
+    An order-of-magnitude estimate: HiGHS does not count its flops.
+    """
+    cc = res.centre_costs
+    if cc["time"].size == 0:
+        return np.zeros(0)
+    rows = _stored_rows(res)
+    k = np.clip(np.rint(cc["time"] / res.scenario.sample_time).astype(np.int64), 0, rows.size - 1)
+    K = 8.0 + 2.0 * rows[k]
+    its = np.maximum(cc["iterations"], 0).astype(float)
+    return its * 2.0 * K * 7.0
+
+
+def run_metrics(spec, res, extra):
+    """The metrics of one run (the ``runs`` entries of ``metrics.json``).
+
+    Parameters
+    ----------
+    spec : dict
+        The run (:func:`run_specs`).
+    res : SimulationResult or None
+    extra : dict
+        From :func:`run_one`.
+
+    Returns
+    -------
+    dict
+        Keys: ``controller``, ``estimator``, ``actuator_hz``, ``torque_data``,
+        ``uses_torque_data``, ``t_final``, ``shortened``, ``stable``, ``message``,
+        ``falsifications_per_interval`` (10 ints; ``null`` for intervals not
+        simulated), ``theta_rel_error_end_of_interval`` (10, relative error
+        :math:`\\lVert\\theta-\\theta^*\\rVert/\\lVert\\theta^*\\rVert` at the last
+        sample before each switch), ``theta_settle_time_per_interval`` (10, s
+        after the switch from which the error stays below
+        ``config.REPRODUCE_CONVERGED_REL_ERROR``; ``null`` if never),
+        ``rms_tracking_error`` (2, rad), ``rms_tracking_error_after_1s`` (2),
+        ``max_tracking_error_after_1s`` (2, rad), ``peak_torque`` (2, N m,
+        commanded), ``rms_torque`` (2), ``peak_applied_torque`` (2),
+        ``empty_set_samples``, ``centre_computations``, ``centre_wall_s_total``,
+        ``centre_wall_ms_mean``, ``lp_iterations_total``, ``kflop_per_ms``
+        (ellipsoid: counted; LP: estimated, see ``_lp_flops``; else ``null``),
+        ``kflop_per_ms_kind``, ``n_validations``, ``n_fallbacks``, ``wall_time_s``,
+        ``error``.
+    """
+    m = {key: spec[key] for key in ("controller", "estimator", "actuator_hz", "torque_data",
+                                    "t_final", "shortened")}
+    m["uses_torque_data"] = spec["controller"] != "slotine-li"
+    nul2, nul10 = [None, None], [None] * _N_INTERVALS
+    if res is None:
+        m.update(stable=False, message=extra.get("error"), falsifications_per_interval=nul10,
+                 theta_rel_error_end_of_interval=nul10, theta_settle_time_per_interval=nul10,
+                 rms_tracking_error=nul2, rms_tracking_error_after_1s=nul2,
+                 max_tracking_error_after_1s=nul2, max_tracking_error_per_interval=nul10, peak_torque=nul2, rms_torque=nul2,
+                 peak_applied_torque=nul2, empty_set_samples=None, centre_computations=None,
+                 centre_wall_s_total=None, centre_wall_ms_mean=None, lp_iterations_total=None,
+                 kflop_per_ms=None, kflop_per_ms_kind=None, wall_time_s=None, **extra)
+        return m
+    sc = res.scenario
+    ts = sc.sample_time
+    n = res.n_samples
+    rel = res.relative_parameter_error()
+    fals, ends, settle = [], [], []
+    ftimes = np.asarray(res.falsification_times)
+    thr = config.REPRODUCE_CONVERGED_REL_ERROR
+    for i in range(_N_INTERVALS):
+        a = int(round(i * PAPER["interval_s"] / ts))
+        b = int(round((i + 1) * PAPER["interval_s"] / ts))
+        if b > n:  # interval not completely simulated
+            fals.append(None)
+            ends.append(None)
+            settle.append(None)
+            continue
+        t0, t1 = a * ts, b * ts
+        fals.append(int(((ftimes >= t0 - 1e-12) & (ftimes < t1 - 1e-12)).sum()))
+        ends.append(_f(rel[b - 1]))
+        seg = rel[a:b]
+        bad = np.flatnonzero(~(seg < thr))
+        if bad.size == 0:
+            settle.append(0.0)
+        elif bad[-1] == b - a - 1:
+            settle.append(None)
+        else:
+            settle.append(float((bad[-1] + 1) * ts))
+    after = res.t >= 1.0 - 1e-12
+    err = res.error
+    m["stable"] = bool(res.stable)
+    m["message"] = res.message
+    m["falsifications_per_interval"] = fals
+    m["theta_rel_error_end_of_interval"] = ends
+    m["theta_settle_time_per_interval"] = settle
+    m["rms_tracking_error"] = [_f(v) for v in np.sqrt(np.mean(err ** 2, axis=0))] if n else nul2
+    if after.any() and res.stable:
+        m["rms_tracking_error_after_1s"] = [_f(v) for v in np.sqrt(np.mean(err[after] ** 2, axis=0))]
+        m["max_tracking_error_after_1s"] = [_f(v) for v in np.abs(err[after]).max(axis=0)]
+    else:  # an unstable run has no meaningful steady error
+        m["rms_tracking_error_after_1s"] = nul2
+        m["max_tracking_error_after_1s"] = nul2
+    per = []
+    for i in range(_N_INTERVALS):
+        a_, b_ = int(round(i * PAPER["interval_s"] / ts)), int(round((i + 1) * PAPER["interval_s"] / ts))
+        per.append(_f(np.abs(err[a_:b_]).max()) if b_ <= n else None)
+    m["max_tracking_error_per_interval"] = per
+    m["peak_torque"] = [_f(v) for v in np.abs(res.u_commanded).max(axis=0)] if n else nul2
+    m["rms_torque"] = [_f(v) for v in np.sqrt(np.mean(res.u_commanded ** 2, axis=0))] if n else nul2
+    m["peak_applied_torque"] = [_f(v) for v in np.abs(res.u_applied).max(axis=0)] if n else nul2
+    m["empty_set_samples"] = int(res.inconsistent_times.size)
+    cc = res.centre_costs
+    walls = cc["wall_s"][np.isfinite(cc["wall_s"])]
+    m["centre_computations"] = int(cc["time"].size)
+    m["centre_wall_s_total"] = _f(walls.sum()) if walls.size else None
+    m["centre_wall_ms_mean"] = _f(1e3 * walls.mean()) if walls.size else None
+    its = cc["iterations"][cc["iterations"] >= 0]
+    m["lp_iterations_total"] = int(its.sum()) if its.size else None
+    sim_ms = n * ts * 1e3
+    if spec["estimator"] == "ellipsoid" and np.isfinite(res.estimator_flops).any():
+        m["kflop_per_ms"] = _f(np.nansum(res.estimator_flops) / sim_ms / 1e3)
+        m["kflop_per_ms_kind"] = "counted (Fogel-Huang updates, every sample)"
+    elif spec["estimator"] == "lp" and cc["time"].size:
+        m["kflop_per_ms"] = _f(_lp_flops(res).sum() / sim_ms / 1e3)
+        m["kflop_per_ms_kind"] = "estimated (LP iterations x rows x columns)"
+    else:
+        m["kflop_per_ms"] = None
+        m["kflop_per_ms_kind"] = None
+    m["n_validations"] = extra.get("n_validations")
+    m["n_fallbacks"] = extra.get("n_fallbacks")
+    m["wall_time_s"] = _f(res.wall_time_s)
+    m["error"] = extra.get("error")
+    return m
+
+
+def set_snapshots(res, interval=1, instants=(5, 30, 495), dims=((0, 1), (2, 3)), dbar=(2.0, 4.0)):
+    """Ellipsoid and exact polytope on the same data, projected to 2-D at a few instants.
+
+    The strips of one load interval of ``res`` (from the reset at its start) are
+    fed to an :class:`~setmembership.estimators.ellipsoid.EllipsoidEstimator`
+    (started as the controller restarts it: the smallest ball centred at the
+    parameter in the loop that contains the prior box) and to a
+    :class:`~setmembership.estimators.polytope.PolytopeEstimator`; after
+    ``instants`` samples both sets are projected onto ``dims``.
+
+    Parameters
+    ----------
+    res : SimulationResult
+    interval : int
+        Load interval (0.5 s each).
+    instants : sequence of int
+        Numbers of samples after the reset.
+    dims : sequence of (int, int)
+    dbar : array_like (2,)
+        Strip half-widths.
+
+    Returns
+    -------
+    list of dict
+        ``time``, ``samples``, ``dims``, ``ellipse`` (boundary, (m, 2)),
+        ``polygon`` (vertices, (p, 2)), ``truth``, ``ell_centre``, ``lp_centre``,
+        ``volume_ratio`` (4-D, ellipsoid / polytope; None when not computable).
+    """
+    from .control import physical_prior
+    from .estimators.ellipsoid import EllipsoidEstimator
+    from .estimators.polytope import PolytopeEstimator
+    from .plants.two_link import TwoLinkArm
+    from .sets import Box, Polytope
+
+    lo, up = physical_prior()
+    ts = res.scenario.sample_time
+    a = int(round(interval * PAPER["interval_s"] / ts))
+    b = min(res.n_samples, int(round((interval + 1) * PAPER["interval_s"] / ts)))
+    if b <= a:
+        return []
+    th0 = res.theta[a]
+    far = np.maximum(th0 - lo, up - th0)
+    ell = EllipsoidEstimator(th0, np.eye(4) * float(far @ far) * (1.0 + 1e-9), on_inconsistent="status")
+    poly = PolytopeEstimator(Box(lo, up), on_inconsistent="status")
+    Phi, y = TwoLinkArm().record(res.q[a:b], res.qd[a:b], res.qdd[a:b], res.torque_data[a:b])
+    bounds = np.tile(np.asarray(dbar, dtype=float), b - a)
+    out, fed = [], 0
+    for k in sorted(int(i) for i in instants):
+        k = min(k, b - a)
+        rows = slice(2 * fed, 2 * k)
+        ell.update_batch(Phi[rows], y[rows], bounds[rows])
+        poly.update_batch(Phi[rows], y[rows], bounds[rows])
+        fed = k
+        # the ellipsoid contains the exact set: strips containing it are redundant (the set is
+        # unchanged; this only makes the projection LPs smaller)
+        poly.prune(ellipsoid=ell.ellipsoid())
+        P = Polytope(poly.A, poly.b)
+        lp_c, _ = poly.chebyshev_center(reference=ell.center)
+        try:
+            vr = float(ell.ellipsoid().volume() / P.volume())
+        except Exception:  # degenerate / too many vertices: leave it out
+            vr = None
+        truth = res.theta_true[a + k - 1]
+        for d in dims:
+            d = list(d)
+            out.append({"time": float(res.t[a + k - 1]), "samples": k, "dims": d,
+                        "ellipse": ell.ellipsoid().project(d).boundary(120),
+                        "polygon": P.project(d).boundary(200), "truth": truth[d], "ell_centre": ell.center[d],
+                        "lp_centre": lp_c[d], "volume_ratio": vr})
+    return out
+
+
+# ---------------------------------------------------------------------------
+# claims
+# ---------------------------------------------------------------------------
+
+
+def _find(runs, controller, estimator=None, hz=None, torque="applied"):
+    for r in runs:
+        if (r["controller"] == controller and r["estimator"] == estimator and r["actuator_hz"] == hz
+                and r["torque_data"] == torque):
+            return r
+    return None
+
+
+def _act(hz):
+    return "ideal" if hz is None else f"{hz} Hz"
+
+
+def _num(x, fmt="{:.3g}"):
+    return "n/a" if x is None else fmt.format(x)
+
+
+def _vals(lst):
+    return [v for v in (lst or []) if v is not None]
+
+
+def _worst(r, key):
+    v = _vals(r[key]) if r else []
+    return max(v) if v else None
+
+
+def evaluate_claims(runs):
+    """Each claim of the paper (SPEC §4 "What the paper reports") with a verdict computed from ``runs``.
+
+    Parameters
+    ----------
+    runs : list of dict
+        Entries of :func:`run_metrics`.
+
+    Returns
+    -------
+    list of dict
+        ``claim``, ``paper`` (what the paper says), ``measured`` (text with our
+        numbers), ``verdict`` (``"reproduced"``, ``"partly"``, ``"not reproduced"``,
+        ``"not measured"``) and ``why`` (plain words).
+    """
+    out = []
+    conv = config.REPRODUCE_CONVERGED_REL_ERROR
+    slug = config.REPRODUCE_SLUGGISH_REL_ERROR
+
+    def add(claim, paper, measured, verdict, why):
+        out.append({"claim": claim, "paper": paper, "measured": measured, "verdict": verdict, "why": why})
+
+    # --- Fig. 4 ordering of the tracking errors
+    order = [("unfalsified", "lp", None), ("unfalsified", "lp", 20), ("unfalsified", "lp", 5),
+             ("slotine-li", None, None), ("slotine-li", None, 20)]
+    names = ["LP ideal", "LP 20 Hz", "LP 5 Hz", "SL ideal", "SL 20 Hz"]
+    errs, rmss = [], []
+    for c, e, hz in order:
+        r = _find(runs, c, e, hz)
+        v = _vals(r["max_tracking_error_after_1s"]) if r else []
+        w = _vals(r["rms_tracking_error_after_1s"]) if r else []
+        errs.append(max(v) if len(v) == 2 else None)
+        rmss.append(max(w) if len(w) == 2 else None)
+    measured = ("max |e| after 1 s (worse joint): " + ", ".join(
+        f"{nm} {_num(None if v is None else math.degrees(v), '{:.2f}')}" for nm, v in zip(names, errs))
+        + " deg; RMS after 1 s: " + ", ".join(
+        f"{nm} {_num(None if v is None else math.degrees(v), '{:.2f}')}" for nm, v in zip(names, rmss)) + " deg")
+    if any(v is None for v in errs):
+        verdict, why = "not measured", "a run is missing or unstable"
+    else:
+        # the claimed chain: LP ideal < LP 20 Hz < LP 5 Hz < each Slotine-Li run
+        relations = [(0, 1), (1, 2)] + [(i, j) for i in range(3) for j in (3, 4)]
+        failed = [(names[i], names[j]) for i, j in relations if not errs[i] < errs[j]]
+        n_ok = len(relations) - len(failed)
+        if not failed:
+            verdict, why = "reproduced", "the unfalsified errors grow with the actuator lag and all stay below Slotine-Li's"
+        else:
+            verdict = "partly" if n_ok >= len(relations) / 2 else "not reproduced"
+            why = (f"{n_ok} of {len(relations)} claimed orderings hold; not: "
+                   + ", ".join(f"{a} < {b}" for a, b in failed))
+            bad5 = [f for f in failed if f[0] == "LP 5 Hz"]
+            if bad5:
+                r5 = _find(runs, "unfalsified", "lp", 5)
+                seg = r5.get("max_tracking_error_per_interval") or []
+                worst = max(range(len(seg)), key=lambda i: seg[i] if seg[i] is not None else -1) if seg else None
+                if worst is not None and seg[worst] is not None:
+                    why += (f" (the 5 Hz run's largest error, {math.degrees(seg[worst]):.1f} deg, is in interval "
+                            f"{worst}, just after a {'heavy-to-light' if worst % 2 == 0 else 'light-to-heavy'} "
+                            "switch: the lagging actuator delays the correction after the reset)")
+    add("Fig. 4: smallest tracking errors for unfalsified (ideal < 20 Hz < 5 Hz), then Slotine-Li (ideal, 20 Hz)",
+        "ordering as stated", measured, verdict,
+        why + "; measured after the 1 s start-up transient, applied torque data")
+
+    # --- torques not larger
+    pairs, bigger, rows = [], 0, []
+    for hz in (None, 20):
+        u = _find(runs, "unfalsified", "lp", hz)
+        s = _find(runs, "slotine-li", None, hz)
+        if u and s and None not in u["peak_torque"] and None not in s["peak_torque"]:
+            for j in range(2):
+                pairs.append((u["peak_torque"][j], s["peak_torque"][j]))
+                bigger += u["peak_torque"][j] > s["peak_torque"][j]
+            rows.append(f"{_act(hz)}: LP {u['peak_torque'][0]:.0f}/{u['peak_torque'][1]:.0f} vs "
+                        f"SL {s['peak_torque'][0]:.0f}/{s['peak_torque'][1]:.0f} N m")
+    if not pairs:
+        verdict, why = "not measured", "runs missing"
+    elif bigger == 0:
+        verdict, why = "reproduced", "the unfalsified peak torques are not larger than Slotine-Li's on either joint"
+    elif bigger < len(pairs):
+        verdict, why = "partly", f"{bigger} of {len(pairs)} joint/actuator pairs have a larger unfalsified peak"
+    else:
+        verdict, why = "not reproduced", "the unfalsified peak torques are larger"
+    add("Fig. 4: the unfalsified controller does it without larger torques", "not larger",
+        "peak commanded torque joint 1/2: " + "; ".join(rows), verdict, why)
+
+    # --- Fig. 5 crisp square waves for all actuators
+    rows, ok_act, settle_all = [], 0, []
+    n_act = 0
+    for hz in _ACTUATORS:
+        r = _find(runs, "unfalsified", "lp", hz)
+        if r is None:
+            continue
+        n_act += 1
+        ends = r["theta_rel_error_end_of_interval"]
+        v = _vals(ends)
+        good = bool(r["stable"] and v and max(v) < conv)
+        ok_act += bool(good)
+        settle_all += _vals(r["theta_settle_time_per_interval"])
+        rows.append(f"{_act(hz)} max {_num(100 * max(v) if v else None, '{:.2f}')} %")
+    never = sum(1 for hz in _ACTUATORS for s in ((_find(runs, "unfalsified", "lp", hz) or {}).get(
+        "theta_settle_time_per_interval") or []) if s is None)
+    measured = ("end-of-interval parameter error: " + ", ".join(rows)
+                + f"; settling below {100 * conv:g} %: median "
+                + _num(1e3 * float(np.median(settle_all)) if settle_all else None, "{:.0f}") + " ms after the switch")
+    if n_act == 0:
+        verdict, why = "not measured", "runs missing"
+    elif ok_act == n_act and never == 0:
+        verdict, why = "reproduced", (f"every interval ends within {100 * conv:g} % of the true parameters "
+                                      "for all three actuators (applied torque data)")
+    elif ok_act > 0:
+        verdict, why = "partly", f"{ok_act} of {n_act} actuators converge in every interval"
+    else:
+        verdict, why = "not reproduced", "no actuator converges in every interval"
+    add("Fig. 5: unfalsified estimates follow the true parameters as crisp square waves, the same for all actuators",
+        "crisp square waves", measured, verdict, why)
+
+    # --- Slotine-Li sluggish
+    rows, all_slow, n = [], True, 0
+    for hz in (None, 20):
+        r = _find(runs, "slotine-li", None, hz)
+        if r is None:
+            continue
+        v = _vals(r["theta_rel_error_end_of_interval"])
+        if not v:
+            continue
+        n += 1
+        all_slow &= min(v) > slug
+        rows.append(f"{_act(hz)} min {100 * min(v):.0f} %")
+    if n == 0:
+        verdict, why = "not measured", "runs missing"
+    elif all_slow:
+        verdict, why = "reproduced", (f"Slotine-Li's end-of-interval error never drops below {100 * slug:g} %: "
+                                      "its gradient adaptation is far slower than the 0.5 s load switches")
+    else:
+        verdict, why = "not reproduced", f"Slotine-Li gets within {100 * slug:g} % in some interval"
+    add("Fig. 5: Slotine-Li estimates are sluggish and never reach the true parameters", "never reach",
+        "end-of-interval parameter error: " + ", ".join(rows), verdict, why)
+
+    # --- Fig. 6 falsifications per interval
+    lo_f, hi_f = PAPER["falsifications_per_interval"]
+    rows, inside, total, outside, out_idx = [], 0, 0, [], []
+    for hz in _ACTUATORS:
+        r = _find(runs, "unfalsified", "lp", hz)
+        if r is None:
+            continue
+        v = r["falsifications_per_interval"]
+        vv = _vals(v)
+        if not vv:
+            continue
+        inside += sum(lo_f <= c <= hi_f for c in vv)
+        total += len(vv)
+        out_i = [i for i, c in enumerate(v) if c is not None and not lo_f <= c <= hi_f]
+        out_idx += out_i
+        if out_i:
+            outside.append(f"{_act(hz)}: intervals {', '.join(f'{i} ({v[i]})' for i in out_i)}")
+        rows.append(f"{_act(hz)} {min(vv)}-{max(vv)} (median {np.median(vv):g})")
+    light_after_heavy = sum(1 for i in out_idx if i % 2 == 0 and i > 0)
+    n_out = total - inside
+    if total == 0:
+        verdict, why = "not measured", "runs missing"
+    elif inside == total:
+        verdict, why = "reproduced", f"every interval has {lo_f}-{hi_f} LP solves"
+    else:
+        verdict = "partly" if inside >= total / 2 else "not reproduced"
+        why = (f"{inside} of {total} intervals are in {lo_f}-{hi_f}; outside: " + "; ".join(outside)
+               + f" ({light_after_heavy} of {n_out} are light-load intervals after a heavy one; interval 0 is "
+               "the start, odd intervals carry the heavy load)")
+    add("Fig. 6: 6-18 falsifications (LP solves) per 0.5 s interval", f"{lo_f}-{hi_f}",
+        "LP centre, applied torque: " + "; ".join(rows), verdict, why)
+
+    # --- Fig. 6 computing load
+    lp = [r for r in (_find(runs, "unfalsified", "lp", hz) for hz in _ACTUATORS) if r and r["kflop_per_ms"] is not None]
+    el = [r for r in (_find(runs, "unfalsified", "ellipsoid", hz) for hz in _ACTUATORS)
+          if r and r["kflop_per_ms"] is not None]
+    target, fac = PAPER["kflop_per_ms"], config.REPRODUCE_LOAD_FACTOR
+    if lp:
+        lp_v = [r["kflop_per_ms"] for r in lp]
+        wall = [r["centre_wall_s_total"] / r["t_final"] * 1e3 for r in lp if r["centre_wall_s_total"] is not None]
+        measured = (f"LP (estimated): {min(lp_v):.2f}-{max(lp_v):.2f} kflop/ms; LP wall time "
+                    f"{_num(min(wall) if wall else None, '{:.2f}')}-{_num(max(wall) if wall else None, '{:.2f}')} "
+                    "ms per s simulated")
+        if el:
+            measured += "; ellipsoid (counted): " + ", ".join(f"{r['kflop_per_ms']:.2f}" for r in el) + " kflop/ms"
+        within = [target / fac <= v <= target * fac for v in lp_v]
+        if all(within):
+            verdict, why = "reproduced", f"same order of magnitude (within a factor {fac:g})"
+        elif any(within):
+            verdict, why = "partly", f"some actuators within a factor {fac:g}"
+        else:
+            verdict, why = "not reproduced", (f"the estimate is more than a factor {fac:g} away; the paper's flop "
+                                              "count depends on its LP code, which it does not describe, and "
+                                              "HiGHS counts no flops (ours is an estimate from iterations and LP size)")
+    else:
+        measured, verdict, why = "n/a", "not measured", "LP runs missing"
+    add("Fig. 6: average load about 0.8 kflop per ms of simulated time", f"{target} kflop/ms", measured,
+        verdict, why)
+
+    # --- Slotine-Li unstable at 5 Hz
+    r = _find(runs, "slotine-li", None, 5)
+    if r is None:
+        add("Slotine-Li with the 5 Hz actuator is unstable", "unstable", "n/a", "not measured", "run missing")
+    else:
+        add("Slotine-Li with the 5 Hz actuator is unstable", "unstable",
+            "stable" if r["stable"] else f"unstable ({r['message']})",
+            "reproduced" if not r["stable"] else "not reproduced",
+            "the 5 Hz lag destabilises the PD-plus-adaptation loop (K_D = 100)" if not r["stable"]
+            else "it stayed bounded over the horizon")
+
+    # --- the other reading of the torque data
+    rows, conv_n, tot = [], 0, 0
+    for hz in (20, 5):
+        rr = _find(runs, "unfalsified", "lp", hz, "commanded")
+        if rr is None:
+            continue
+        v = _vals(rr["theta_rel_error_end_of_interval"])
+        tot += 1
+        ok = bool(v) and max(v) < conv
+        conv_n += ok
+        rows.append(f"{_act(hz)}: {rr['empty_set_samples']} empty-set samples, end error max "
+                    f"{_num(100 * max(v) if v else None, '{:.0f}')} %, stable {rr['stable']}")
+    if tot:
+        verdict = "reproduced" if conv_n == tot else ("partly" if conv_n else "not reproduced")
+        n_div = sum(1 for hz in (20, 5) if (_find(runs, "unfalsified", "lp", hz, "commanded") or {}).get("stable") is False)
+        why = ("with a lagging actuator the commanded torque differs from the applied one by far more than "
+               "dbar, so every parameter is falsified (empty set); the controller reports it and falls back "
+               "to a safe fixed parameter ("
+               + ("no divergence" if n_div == 0 else f"{n_div} run(s) diverged anyway")
+               + "), but the estimates do not converge"
+               if conv_n < tot else "the claims also hold with the commanded torque as data")
+        add("Fig. 5 under the other reading: commanded torque as data (lagging actuators)",
+            "(not stated: the paper does not say which torque is data)", "; ".join(rows), verdict, why)
+
+    # --- the library's proposal
+    rows, ok_n, tot = [], 0, 0
+    for est in ("ellipsoid", "validated"):
+        for hz in _ACTUATORS:
+            rr = _find(runs, "unfalsified", est, hz)
+            if rr is None:
+                continue
+            tot += 1
+            v = _vals(rr["theta_rel_error_end_of_interval"])
+            ok = bool(rr["stable"] and v and max(v) < conv)
+            ok_n += ok
+            fb = "" if rr.get("n_fallbacks") is None else f", LP fallbacks {rr['n_fallbacks']}/{rr['n_validations']}"
+            rows.append(f"{est} {_act(hz)}: max {_num(100 * max(v) if v else None, '{:.2f}')} %{fb}")
+    if tot:
+        verdict = "reproduced" if ok_n == tot else ("partly" if ok_n else "not reproduced")
+        add("Fig. 5 with the ellipsoid / validated centre instead of the LP (this library's proposal)",
+            "(the design card's question)", "end-of-interval parameter error: " + "; ".join(rows), verdict,
+            f"{ok_n} of {tot} runs converge within {100 * conv:g} % in every interval")
+    return out
+
+
+# ---------------------------------------------------------------------------
+# report
+# ---------------------------------------------------------------------------
+
+def _setup_points(runs):
+    shortened = sorted({_label(r) for r in runs if r.get("shortened")})
+    pts = [
+        ("Sampling period", "not stated", "1 ms (1 kHz), zero-order hold, 4 RK4 steps per sample"),
+        ("Which torque is data", "not stated",
+         "default: the torque the actuator applies at the joints (u_a, without the disturbance); the commanded "
+         "torque u is run too (`torque_data = \"commanded\"`). With the ideal actuator both are the same signal"),
+        ("Prior Theta0", "box [-100, 100]^4",
+         "the box with th1 >= 0.2 and th2 >= 0.1 (excludes theta = 0, whose u = 0 is never falsified, and "
+         "non-positive inertias); centres are clipped into it"),
+        ("Ellipsoid reset at a switch", "(the paper has no ellipsoid)",
+         "the smallest ball centred at the parameter in the loop that contains the prior box (a ball centred "
+         "at the box centre makes the first centres ~(50, 50, 0, 0) and blows the arm up)"),
+        ("Acceleration qdd", "measured",
+         "taken exactly from the true dynamics at the sample (no differentiation noise)"),
+        ("LP optimum not unique", "not discussed",
+         "among centres within 1e-6 of the optimal radius, the one closest (L1) to the current theta"),
+        ("Disturbance bound, gain, delay", "dbar = (2, 4), lam = 20, 1 ms",
+         "as stated; the true parameter is never falsified by the disturbance (|d| <= (1, 2) < dbar)"),
+        ("Kalman baseline", "not in the paper",
+         "random-walk-free Kalman filter (recursive least squares) on the same strips, certainty "
+         "equivalence (new estimate every sample)"),
+    ]
+    if shortened:
+        pts.append(("Shortened runs (time budget)", "-",
+                    f"{SHORT_T_FINAL:g} s instead of 5 s: " + ", ".join(shortened)
+                    + " (same data as the applied-torque run for the ideal actuator; intervals not simulated "
+                      "are null in metrics.json)"))
+    return pts
+
+
+def _md_escape(s):
+    return str(s).replace("|", "\\|").replace("\n", " ")
+
+
+def claims_table(claims):
+    """The claims as a Markdown table (the part of the report the README quotes).
+
+    Parameters
+    ----------
+    claims : list of dict
+        From :func:`evaluate_claims`.
+
+    Returns
+    -------
+    str
+    """
+    lines = ["| Claim of the paper | Paper | Measured here | Verdict | Why |",
+             "|---|---|---|---|---|"]
+    for c in claims:
+        lines.append("| " + " | ".join(_md_escape(c[k]) for k in ("claim", "paper", "measured", "verdict", "why"))
+                     + " |")
+    return "\n".join(lines)
+
+
+def render_report(metrics):
+    """``report.md`` text from the content of ``metrics.json``.
+
+    Parameters
+    ----------
+    metrics : dict
+        With ``runs`` (list of :func:`run_metrics` entries), ``claims``,
+        ``wall_time_s``, ``quick``, ``workers``.
+
+    Returns
+    -------
+    str
+    """
+    runs = metrics["runs"]
+    claims = metrics["claims"]
+    counts = {}
+    for c in claims:
+        counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
+    lines = ["# Reproduction of the unfalsified adaptive control of a two-link arm", ""]
+    if metrics.get("quick"):
+        lines += [f"**Quick smoke run** ({SHORT_T_FINAL:g} s horizon, fewer runs): the verdicts below are NOT "
+                  "those of the paper's 5 s scenario; run `setmembership reproduce` without `--quick`.", ""]
+    lines += [f"{len(runs)} simulated runs, total wall time {metrics['wall_time_s']:.1f} s "
+              f"({metrics['workers']} worker process(es)). Verdicts are computed from `metrics.json` "
+              "by `setmembership.paper.evaluate_claims`: " + ", ".join(f"{v} {k}" for k, v in sorted(counts.items()))
+              + ".", "", "## The paper's claims", "", claims_table(claims), "",
+              "## Where the paper is ambiguous, and the reading taken", "",
+              "| Setup point | Paper | Reading taken here |", "|---|---|---|"]
+    for a, b, c in _setup_points(runs):
+        lines.append(f"| {_md_escape(a)} | {_md_escape(b)} | {_md_escape(c)} |")
+    lines += ["", "## All runs", "",
+              "| Controller | Centre | Actuator | Torque data | Horizon (s) | Stable | max \\|e\\| after 1 s (deg) "
+              "| Peak torque (N m) | Falsifications / 0.5 s | End-of-interval error max (%) | Empty-set samples "
+              "| Wall (s) |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in runs:
+        me = _vals(r["max_tracking_error_after_1s"])
+        pk = _vals(r["peak_torque"])
+        fl = _vals(r["falsifications_per_interval"])
+        ee = _vals(r["theta_rel_error_end_of_interval"])
+        td = r["torque_data"] if r["uses_torque_data"] else f"({r['torque_data']}, unused)"
+        lines.append("| " + " | ".join([
+            r["controller"], r["estimator"] or "-", _act(r["actuator_hz"]), td, f"{r['t_final']:g}",
+            "yes" if r["stable"] else "**no**",
+            "/".join(f"{math.degrees(v):.2f}" for v in me) if len(me) == 2 else "-",
+            "/".join(f"{v:.0f}" for v in pk) if pk else "-",
+            (f"{min(fl)}-{max(fl)}" if fl else "-") if r["controller"] == "unfalsified" else "-",
+            f"{100 * max(ee):.2f}" if ee else "-",
+            str(r["empty_set_samples"]) if r["empty_set_samples"] is not None else "-",
+            _num(r["wall_time_s"], "{:.2f}")]) + " |")
+    unstable = [r for r in runs if not r["stable"]]
+    if unstable:
+        lines += ["", "Unstable or failed runs:", ""]
+        lines += [f"* {_label(r)}: {r['message']}" for r in unstable]
+    lines += ["", "## Figures", "",
+              "* `fig4_tracking.png` -- joint tracking errors and commanded torques (Fig. 4)",
+              "* `fig5_parameters.png` -- the four parameter estimates against the true square wave (Fig. 5)",
+              "* `fig6_falsifications.png` -- falsification times, counts per interval and the cost of each "
+              "centre computation (Fig. 6)",
+              "* `sets_projections.png` -- ellipsoid against polytope, 2-D projections at a few instants",
+              "", "`null` in `metrics.json` means \"does not exist\" (interval not simulated, unstable run, "
+              "no such cost): JSON has no NaN.", ""]
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------
+# driver
+# ---------------------------------------------------------------------------
+
+
+def _json_default(o):
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, np.floating):
+        return _f(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def reproduce(out="results", quick=False, progress=None, workers=None, figures=True):
+    """Run the paper's scenario for every controller and write figures, ``metrics.json``, ``report.md``.
+
+    Parameters
+    ----------
+    out : str or path
+        Output directory (created).
+    quick : bool
+        Short smoke run (:data:`SHORT_T_FINAL` horizon, fewer runs, no pool).
+    progress : callable, optional
+        ``progress(done, total, label)``, called after each run (``done`` and
+        ``total`` in simulated seconds).
+    workers : int, optional
+        Worker processes for the LP/validated/Kalman runs
+        (default ``config.REPRODUCE_WORKERS`` or ``min(2, os.cpu_count())``;
+        1 runs everything in this process).
+    figures : bool
+        Write the PNG figures (needs matplotlib).
+
+    Returns
+    -------
+    dict
+        The content of ``metrics.json`` (``runs``, ``claims``, ``wall_time_s``,
+        ``quick``, ``workers``, ``files``).
+    """
+    t_start = time.perf_counter()
+    os.makedirs(out, exist_ok=True)
+    specs = run_specs(quick=quick)
+    if workers is None:
+        workers = config.REPRODUCE_WORKERS or min(2, os.cpu_count() or 1)
+    workers = max(1, int(workers))
+    if quick:
+        workers = 1
+    total = sum(s["t_final"] for s in specs)
+    done = 0.0
+    results = [None] * len(specs)
+
+    def finished(i, item):
+        nonlocal done
+        results[i] = item
+        done += specs[i]["t_final"]
+        if progress is not None:
+            progress(done, total, _label(specs[i]))
+
+    if progress is not None:
+        progress(0.0, total, "compiling")
+    light = [i for i, s in enumerate(specs) if not s["heavy"]]
+    heavy = [i for i, s in enumerate(specs) if s["heavy"]]
+    for i in light:  # compiles the kernels in this process (inherited by forked workers)
+        finished(i, run_one(specs[i]))
+    if workers > 1 and len(heavy) > 1:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futs = {pool.submit(run_one, specs[i]): i for i in heavy}
+            from concurrent.futures import as_completed
+
+            for fut in as_completed(futs):
+                finished(futs[fut], fut.result())
+    else:
+        for i in heavy:
+            finished(i, run_one(specs[i]))
+
+    runs = [run_metrics(specs[i], *results[i]) for i in range(len(specs))]
+    claims = evaluate_claims(runs)
+    files = ["metrics.json", "report.md"]
+    if figures:
+        from . import plotting
+
+        if progress is not None:
+            progress(done, total, "figures")
+        by = {_label(specs[i]): results[i][0] for i in range(len(specs)) if results[i][0] is not None}
+        ref = by.get("unfalsified/lp ideal applied")
+        snaps = set_snapshots(ref) if ref is not None and ref.n_samples >= 1000 else []
+        files += plotting.paper_figures(by, out, snaps)
+    metrics = {"runs": runs, "claims": claims, "wall_time_s": time.perf_counter() - t_start, "quick": bool(quick),
+               "workers": workers, "files": files,
+               "notes": "null means 'does not exist' (interval not simulated, unstable run); JSON has no NaN"}
+    with open(os.path.join(out, "report.md"), "w") as fh:
+        fh.write(render_report(metrics))
+    metrics["wall_time_s"] = time.perf_counter() - t_start
+    with open(os.path.join(out, "metrics.json"), "w") as fh:
+        json.dump(metrics, fh, indent=1, default=_json_default, allow_nan=False)
+    return metrics

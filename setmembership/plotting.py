@@ -1,0 +1,335 @@
+"""Figures (the only module that imports matplotlib, lazily, with the Agg backend).
+
+* :func:`paper_figures` -- the reproduction's figures (Fig. 4, 5, 6 of the paper
+  and the ellipsoid-vs-polytope projections), from the runs of
+  :func:`setmembership.paper.reproduce`;
+* :func:`compare_figure` -- the ellipsoid-vs-polytope comparison of
+  :func:`setmembership.compare.compare`.
+
+Every function takes plain data (simulation results, dicts of arrays) and writes
+PNG files; nothing here computes an estimate.
+"""
+
+import math
+import os
+
+import numpy as np
+
+__all__ = ["paper_figures", "fig4_tracking", "fig5_parameters", "fig6_falsifications",
+           "sets_projections", "compare_figure"]
+
+_COLOURS = {"ideal": "tab:blue", "20 Hz": "tab:orange", "5 Hz": "tab:green"}
+_PARAM_NAMES = [r"$\theta_1$ (kg m$^2$)", r"$\theta_2$ (kg m$^2$)", r"$\theta_3$ (kg m$^2$)",
+                r"$\theta_4$ (kg m$^2$)"]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path):
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+    return os.path.basename(path)
+
+
+def _switch_lines(ax, t_end):
+    for ts in np.arange(0.5, t_end - 1e-9, 0.5):
+        ax.axvline(ts, color="0.85", lw=0.6, zorder=0)
+
+
+def fig4_tracking(runs, path):
+    """Fig. 4: joint tracking errors (deg) and commanded torques (N m).
+
+    Parameters
+    ----------
+    runs : dict
+        Label -> :class:`~setmembership.simulate.SimulationResult`; uses the LP
+        unfalsified runs and Slotine-Li (applied torque data).
+    path : str
+        PNG file to write.
+
+    Returns
+    -------
+    str
+        The file name.
+    """
+    plt = _plt()
+    fig, axes = plt.subplots(4, 1, figsize=(9, 9.5), sharex=True)
+    curves = [("unfalsified/lp ideal applied", "unfalsified (LP), ideal", "tab:blue", "-"),
+              ("unfalsified/lp 20 Hz applied", "unfalsified (LP), 20 Hz", "tab:orange", "-"),
+              ("unfalsified/lp 5 Hz applied", "unfalsified (LP), 5 Hz", "tab:green", "-"),
+              ("slotine-li ideal applied", "Slotine-Li, ideal", "tab:red", "--"),
+              ("slotine-li 20 Hz applied", "Slotine-Li, 20 Hz", "tab:purple", "--"),
+              ("slotine-li 5 Hz applied", "Slotine-Li, 5 Hz (unstable)", "tab:brown", ":")]
+    t_end = 0.0
+    for key, name, col, ls in curves:
+        r = runs.get(key)
+        if r is None or r.n_samples == 0:
+            continue
+        t_end = max(t_end, r.t[-1])
+        lab = name if r.stable else f"{name}: blew up at {r.t[-1]:.2f} s"
+        for j in range(2):
+            axes[j].plot(r.t, np.degrees(r.error[:, j]), color=col, ls=ls, lw=0.9, label=lab)
+            axes[2 + j].plot(r.t, r.u_commanded[:, j], color=col, ls=ls, lw=0.9, label=lab)
+    for j in range(2):
+        axes[j].set_ylabel(f"error joint {j + 1} (deg)")
+        axes[j].set_ylim(-8, 8)
+        axes[2 + j].set_ylabel(f"torque joint {j + 1} (N m)")
+    axes[2].set_ylim(-4000, 4000)
+    axes[3].set_ylim(-1500, 1500)
+    for ax in axes:
+        _switch_lines(ax, t_end)
+        ax.grid(alpha=0.3)
+    axes[0].set_title("Fig. 4: tracking errors $e = q_d - q$ and commanded torques "
+                      "(error axes clipped at 8 deg; grey lines: load switches)", fontsize=10)
+    axes[0].legend(fontsize=7, ncol=2, loc="upper right")
+    axes[-1].set_xlabel("time (s)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def fig5_parameters(runs, path):
+    """Fig. 5: the four parameter estimates against the true square wave.
+
+    Left: the unfalsified controller with the LP centre (three actuators);
+    right: Slotine-Li (ideal, 20 Hz).
+
+    Parameters
+    ----------
+    runs : dict
+        Label -> :class:`~setmembership.simulate.SimulationResult`.
+    path : str
+        PNG file to write.
+
+    Returns
+    -------
+    str
+        The file name.
+    """
+    plt = _plt()
+    fig, axes = plt.subplots(4, 2, figsize=(10, 8.5), sharex=True)
+    left = [("unfalsified/lp ideal applied", "ideal"), ("unfalsified/lp 20 Hz applied", "20 Hz"),
+            ("unfalsified/lp 5 Hz applied", "5 Hz")]
+    right = [("slotine-li ideal applied", "ideal"), ("slotine-li 20 Hz applied", "20 Hz")]
+    for col, group, title in ((0, left, "unfalsified, LP centre"), (1, right, "Slotine-Li")):
+        truth = None
+        for key, act in group:
+            r = runs.get(key)
+            if r is None or r.n_samples == 0:
+                continue
+            truth = r if truth is None or r.n_samples > truth.n_samples else truth
+            for j in range(4):
+                axes[j, col].plot(r.t, r.theta[:, j], color=_COLOURS[act], lw=1.0, label=f"estimate, {act}")
+        if truth is not None:
+            for j in range(4):
+                axes[j, col].plot(truth.t, truth.theta_true[:, j], color="k", lw=1.0, ls="--", label="true")
+        axes[0, col].set_title(title)
+        for j in range(4):
+            axes[j, col].grid(alpha=0.3)
+            axes[j, col].set_ylabel(_PARAM_NAMES[j])
+            axes[j, col].set_ylim(*((-1, 35) if j == 0 else (-1, 12) if j == 1 else (-4, 15)))
+        axes[-1, col].set_xlabel("time (s)")
+        axes[0, col].legend(fontsize=7, loc="upper right", ncol=2)
+    fig.suptitle("Fig. 5: parameter in the loop vs the true parameter (load switches every 0.5 s)", fontsize=11)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def fig6_falsifications(runs, path):
+    """Fig. 6: falsification times, falsifications per interval, and the cost of each centre computation.
+
+    Parameters
+    ----------
+    runs : dict
+        Label -> :class:`~setmembership.simulate.SimulationResult`.
+    path : str
+        PNG file to write.
+
+    Returns
+    -------
+    str
+        The file name.
+    """
+    plt = _plt()
+    fig, axes = plt.subplots(3, 1, figsize=(9, 9))
+    rows = [("unfalsified/lp ideal applied", "LP, ideal"), ("unfalsified/lp 20 Hz applied", "LP, 20 Hz"),
+            ("unfalsified/lp 5 Hz applied", "LP, 5 Hz"), ("unfalsified/ellipsoid ideal applied", "ellipsoid, ideal"),
+            ("unfalsified/validated ideal applied", "validated, ideal")]
+    present = [(k, n) for k, n in rows if runs.get(k) is not None]
+    ax = axes[0]
+    for i, (k, name) in enumerate(present):
+        ft = runs[k].falsification_times
+        ax.vlines(ft, i - 0.4, i + 0.4, color=f"C{i}", lw=0.8)
+    ax.set_yticks(range(len(present)))
+    ax.set_yticklabels([n for _, n in present], fontsize=8)
+    ax.set_xlabel("time (s)")
+    ax.set_title("falsification times (one tick = a new centre computation)", fontsize=10)
+    t_end = max((runs[k].t[-1] for k, _ in present if runs[k].n_samples), default=5.0)
+    _switch_lines(ax, t_end)
+    ax.set_xlim(0, t_end)
+
+    ax = axes[1]
+    width = 0.8 / max(1, len(present))
+    for i, (k, name) in enumerate(present):
+        r = runs[k]
+        ft = np.asarray(r.falsification_times)
+        n_int = int(math.floor(r.n_samples * r.scenario.sample_time / 0.5 + 1e-9))
+        counts = [int(((ft >= 0.5 * m) & (ft < 0.5 * (m + 1))).sum()) for m in range(n_int)]
+        ax.bar(np.arange(n_int) + (i - (len(present) - 1) / 2) * width, counts, width, color=f"C{i}", label=name)
+    ax.axhspan(6, 18, color="0.85", zorder=0, label="paper: 6-18")
+    ax.set_xlabel("0.5 s interval (0 = light load, odd = heavy)")
+    ax.set_ylabel("falsifications")
+    ax.legend(fontsize=7, ncol=3)
+    ax.grid(alpha=0.3, axis="y")
+
+    ax = axes[2]
+    for i, (k, name) in enumerate(present):
+        cc = runs[k].centre_costs
+        w = cc["wall_s"]
+        sel = np.isfinite(w)
+        if sel.any():
+            ax.semilogy(cc["time"][sel], 1e3 * w[sel], "o", ms=2.5, color=f"C{i}", label=f"{name} (wall)")
+    for k, name in present:
+        r = runs[k]
+        if np.isfinite(r.estimator_flops).any():
+            # ellipsoid: no LP; its cost is the per-sample update, a few hundred flops
+            ax.semilogy(r.t, np.full(r.n_samples, np.nan), alpha=0)
+            ax.text(0.01, 0.04, f"{name}: no LP; the update costs {np.nanmean(r.estimator_flops):.0f} flop per "
+                    "sample (counted)", transform=ax.transAxes, fontsize=8)
+            break
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("cost per centre (ms, wall)")
+    ax.set_title("cost of each centre computation (LP: HiGHS wall time; validated: check + LP fallback)",
+                 fontsize=10)
+    ax.legend(fontsize=7, ncol=2, loc="upper right")
+    ax.grid(alpha=0.3)
+    fig.suptitle("Fig. 6: falsifications and computing cost (applied torque data)", fontsize=11)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def sets_projections(snapshots, path):
+    """Ellipsoid vs polytope: 2-D projections of both sets at a few instants.
+
+    Parameters
+    ----------
+    snapshots : list of dict
+        From :func:`setmembership.paper.set_snapshots`: ``time``, ``samples``,
+        ``dims``, ``ellipse`` (boundary points), ``polygon`` (vertices),
+        ``truth`` (2,), ``ell_centre``, ``lp_centre``.
+    path : str
+
+    Returns
+    -------
+    str
+        The file name.
+    """
+    plt = _plt()
+    times = sorted({s["time"] for s in snapshots})
+    dims_all = sorted({tuple(s["dims"]) for s in snapshots})
+    fig, axes = plt.subplots(len(dims_all), len(times), figsize=(3.4 * len(times), 3.2 * len(dims_all)),
+                             squeeze=False)
+    for s in snapshots:
+        ax = axes[dims_all.index(tuple(s["dims"])), times.index(s["time"])]
+        e, p = np.asarray(s["ellipse"]), np.asarray(s["polygon"])
+        ax.plot(e[:, 0], e[:, 1], color="tab:blue", lw=1.2, label="ellipsoid (shadow)")
+        pc = np.vstack([p, p[:1]])
+        ax.fill(pc[:, 0], pc[:, 1], color="tab:orange", alpha=0.35, label="exact polytope (shadow)")
+        ax.plot(pc[:, 0], pc[:, 1], color="tab:orange", lw=1.0)
+        ax.plot(*s["truth"], "k+", ms=10, mew=1.5, label="true")
+        ax.plot(*s["ell_centre"], "o", color="tab:blue", ms=4, label="ellipsoid centre")
+        ax.plot(*s["lp_centre"], "s", color="tab:red", ms=4, mfc="none", label="LP centre")
+        i, j = s["dims"]
+        ax.set_xlabel(rf"$\theta_{i + 1}$")
+        ax.set_ylabel(rf"$\theta_{j + 1}$")
+        ax.set_title(f"t = {s['time']:.3f} s ({s['samples']} samples)", fontsize=9)
+        ax.grid(alpha=0.3)
+        # zoom: the polytope with a margin, the ellipsoid may extend beyond
+        lo, hi = p.min(axis=0), p.max(axis=0)
+        span = np.maximum(hi - lo, 1e-3 * (1 + np.abs(hi)))
+        elo, ehi = e.min(axis=0), e.max(axis=0)
+        lo = np.minimum(lo - 0.3 * span, np.maximum(elo, lo - 3 * span))
+        hi = np.maximum(hi + 0.3 * span, np.minimum(ehi, hi + 3 * span))
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+    axes[0, 0].legend(fontsize=6, loc="best")
+    fig.suptitle("Ellipsoid vs exact polytope on the same data (heavy-load interval after the reset at 0.5 s)",
+                 fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def paper_figures(runs, out, snapshots=None):
+    """All figures of the reproduction.
+
+    Parameters
+    ----------
+    runs : dict
+        Label (as in ``setmembership.paper``) -> SimulationResult.
+    out : str
+        Directory.
+    snapshots : list of dict, optional
+        For :func:`sets_projections`.
+
+    Returns
+    -------
+    list of str
+        File names written.
+    """
+    files = [fig4_tracking(runs, os.path.join(out, "fig4_tracking.png")),
+             fig5_parameters(runs, os.path.join(out, "fig5_parameters.png")),
+             fig6_falsifications(runs, os.path.join(out, "fig6_falsifications.png"))]
+    if snapshots:
+        files.append(sets_projections(snapshots, os.path.join(out, "sets_projections.png")))
+    return files
+
+
+def compare_figure(summary, path):
+    """Ellipsoid vs polytope over random trials: 2-D projections (trial 0) and width ratio vs samples.
+
+    Parameters
+    ----------
+    summary : dict
+        From :func:`setmembership.compare.compare`.
+    path : str
+
+    Returns
+    -------
+    str
+        The file name.
+    """
+    plt = _plt()
+    proj = summary.get("projection") or []
+    ncol = max(1, len(proj)) + 1
+    fig, axes = plt.subplots(1, ncol, figsize=(4.2 * ncol, 3.8))
+    for ax, s in zip(axes[:-1], proj):
+        e, p = np.asarray(s["ellipse"]), np.asarray(s["polygon"])
+        ax.plot(e[:, 0], e[:, 1], color="tab:blue", lw=1.2, label="ellipsoid")
+        pc = np.vstack([p, p[:1]])
+        ax.fill(pc[:, 0], pc[:, 1], color="tab:orange", alpha=0.35, label="polytope")
+        ax.plot(*s["truth"], "k+", ms=10, mew=1.5, label="true")
+        i, j = s["dims"]
+        ax.set_xlabel(rf"$\theta_{i + 1}$")
+        ax.set_ylabel(rf"$\theta_{j + 1}$")
+        ax.set_title(f"trial 0 after {s['samples']} samples", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    ax = axes[-1]
+    ns = np.asarray(summary["checkpoints"])
+    wr = np.asarray(summary["width_ratio_vs_samples"]["median"], dtype=float)  # (n_checkpoints, n)
+    for j in range(wr.shape[1]):
+        ax.semilogx(ns, wr[:, j], "o-", ms=3, label=rf"$\theta_{j + 1}$")
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set_xlabel("samples")
+    ax.set_ylabel("interval width ratio ellipsoid / polytope (median)")
+    ax.set_title(f"{summary['plant']}, noise {summary['noise']:g}, {summary['trials']} trials", fontsize=9)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return _save(fig, path)

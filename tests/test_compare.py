@@ -1,0 +1,82 @@
+"""Ellipsoid vs polytope trials on an executor."""
+
+import json
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+from setmembership.compare import SerialExecutor, compare, run_trial, write_outputs
+
+TOL = 1e-6
+
+
+@pytest.fixture(scope="module")
+def arx_default():
+    # the default executor: a process pool
+    return compare(plant="arx", trials=3, samples=40, noise=0.1, seed=7, workers=2)
+
+
+def test_default_executor_contains_truth_and_widths(arx_default):
+    r = arx_default
+    s = r["summary"]
+    assert s["contains_ellipsoid"] and s["contains_polytope"]
+    W = np.array([t["width_ratio"] for t in r["per_trial"]])
+    assert W.shape == (3, len(r["checkpoints"]), 4)
+    assert (W >= 1.0 - TOL).all()  # the ellipsoid contains the polytope, hence its hull
+    assert s["volume_ratio_median"] is None or s["volume_ratio_median"] >= 1.0 - TOL
+    for key in ("ellipsoid", "lp_chebyshev", "hull_midpoint"):
+        assert 0.0 <= s["centre_error_median"][key] < 1.0
+    assert s["ellipsoid_s_per_sample"] > 0 and s["polytope_s_per_sample"] > 0
+    assert r["checkpoints"][-1] == 40
+
+
+def test_trials_are_deterministic_whatever_the_executor(arx_default):
+    with ThreadPoolExecutor(2) as ex:
+        other = compare(plant="arx", trials=3, samples=40, noise=0.1, seed=7, executor=ex)
+    a = [t["width_ratio"] for t in arx_default["per_trial"]]
+    b = [t["width_ratio"] for t in other["per_trial"]]
+    np.testing.assert_allclose(a, b, rtol=1e-12)
+    assert [t["theta"] for t in arx_default["per_trial"]] == [t["theta"] for t in other["per_trial"]]
+    # a different seed gives different trials
+    third = compare(plant="arx", trials=1, samples=20, noise=0.1, seed=8, executor=SerialExecutor())
+    assert third["per_trial"][0]["theta"] != arx_default["per_trial"][0]["theta"]
+
+
+def test_arm_plant_serial(tmp_path):
+    r = compare(plant="arm", trials=2, samples=25, noise=2.0, executor=SerialExecutor())
+    assert r["summary"]["contains_ellipsoid"] and r["summary"]["contains_polytope"]
+    assert (np.array(r["summary"]["width_ratio_min"]) >= 1.0 - TOL).all()
+    files = write_outputs(r, str(tmp_path))
+    assert files == ["compare.json", "compare.png"]
+    back = json.loads((tmp_path / "compare.json").read_text())
+    assert back["plant"] == "arm" and len(back["per_trial"]) == 2
+
+
+def test_truth_lost_when_noise_exceeds_the_bound():
+    # the test can fail: data with noise above the assumed bound falsify the truth
+    out = run_trial("arx", 60, 0.1, 0, 1, [60])
+    assert out["contains_polytope"]
+    import setmembership.compare as cmp
+
+    orig = cmp._arx_data
+
+    def lying(rng, samples, noise):
+        theta, Phi, y, bounds, lo, up, rps = orig(rng, samples, 10 * noise)
+        return theta, Phi, y, bounds / 10, lo, up, rps
+
+    cmp._arx_data = lying
+    try:
+        bad = run_trial("arx", 60, 0.1, 0, 1, [60])
+    finally:
+        cmp._arx_data = orig
+    assert not (bad["contains_polytope"] and bad["contains_ellipsoid"])
+
+
+def test_validation():
+    with pytest.raises(ValueError, match="plant"):
+        compare(plant="pendulum", executor=SerialExecutor())
+    with pytest.raises(ValueError, match="noise"):
+        compare(plant="arx", noise=-1.0, executor=SerialExecutor())
+    with pytest.raises(ValueError, match="trials"):
+        compare(plant="arx", trials=0, executor=SerialExecutor())

@@ -1,0 +1,149 @@
+"""The paper reproduction: metrics of single runs, verdicts computed from the numbers, the report."""
+
+import copy
+import json
+
+import pytest
+
+from setmembership import paper
+
+
+def _run(controller, estimator, hz, torque="applied", **kw):
+    r = {"controller": controller, "estimator": estimator, "actuator_hz": hz, "torque_data": torque,
+         "t_final": 5.0, "shortened": False, "uses_torque_data": controller != "slotine-li", "stable": True,
+         "message": "completed", "falsifications_per_interval": [10] * 10,
+         "theta_rel_error_end_of_interval": [0.005] * 10, "theta_settle_time_per_interval": [0.05] * 10,
+         "rms_tracking_error": [0.01, 0.01], "rms_tracking_error_after_1s": [0.005, 0.005],
+         "max_tracking_error_after_1s": [0.01, 0.01], "max_tracking_error_per_interval": [0.01] * 10,
+         "peak_torque": [1000.0, 500.0], "rms_torque": [300.0, 100.0], "peak_applied_torque": [1000.0, 500.0],
+         "empty_set_samples": 0, "centre_computations": 100, "centre_wall_s_total": 0.5,
+         "centre_wall_ms_mean": 5.0, "lp_iterations_total": 1000, "kflop_per_ms": 0.8,
+         "kflop_per_ms_kind": "estimated", "n_validations": None, "n_fallbacks": None, "wall_time_s": 1.0,
+         "error": None}
+    r.update(kw)
+    return r
+
+
+def _paperlike():
+    runs = []
+    for i, hz in enumerate((None, 20, 5)):
+        runs.append(_run("unfalsified", "lp", hz, max_tracking_error_after_1s=[0.01 * (i + 1)] * 2))
+        runs.append(_run("unfalsified", "ellipsoid", hz, kflop_per_ms=0.2))
+        runs.append(_run("unfalsified", "lp", hz, "commanded", theta_rel_error_end_of_interval=[0.9] * 10,
+                         empty_set_samples=10))
+    for hz in (None, 20):
+        runs.append(_run("slotine-li", None, hz, max_tracking_error_after_1s=[0.2, 0.2], peak_torque=[3000.0, 1200.0],
+                         theta_rel_error_end_of_interval=[0.7] * 10))
+    runs.append(_run("slotine-li", None, 5, stable=False, message="blow-up"))
+    return runs
+
+
+def _verdicts(runs):
+    return {c["claim"].split(":")[0] + ":" + c["claim"].split(":")[1][:25]: c["verdict"]
+            for c in paper.evaluate_claims(runs)}
+
+
+def _verdict(runs, start):
+    for c in paper.evaluate_claims(runs):
+        if c["claim"].startswith(start):
+            return c["verdict"], c
+    raise KeyError(start)
+
+
+def test_paperlike_numbers_reproduce_every_claim():
+    runs = _paperlike()
+    for start in ("Fig. 4: smallest", "Fig. 4: the unfalsified", "Fig. 5: unfalsified", "Fig. 5: Slotine-Li",
+                  "Fig. 6: 6-18", "Fig. 6: average", "Slotine-Li with the 5 Hz"):
+        assert _verdict(runs, start)[0] == "reproduced", start
+    assert _verdict(runs, "Fig. 5 under the other reading")[0] == "not reproduced"
+
+
+def test_verdicts_follow_the_numbers():
+    runs = _paperlike()
+    # 5 Hz unfalsified worse than Slotine-Li: ordering only partly holds
+    r = copy.deepcopy(runs)
+    r[6]["max_tracking_error_after_1s"] = [0.5, 0.5]
+    v, c = _verdict(r, "Fig. 4: smallest")
+    assert v == "partly" and "LP 5 Hz < SL ideal" in c["why"]
+    # larger torques
+    r = copy.deepcopy(runs)
+    r[0]["peak_torque"] = [5000.0, 5000.0]
+    assert _verdict(r, "Fig. 4: the unfalsified")[0] == "partly"
+    # one actuator does not converge
+    r = copy.deepcopy(runs)
+    r[3]["theta_rel_error_end_of_interval"] = [0.005] * 9 + [0.05]
+    assert _verdict(r, "Fig. 5: unfalsified")[0] == "partly"
+    # falsification counts outside 6-18 in a few / most intervals
+    r = copy.deepcopy(runs)
+    r[0]["falsifications_per_interval"] = [10, 10, 47, 10, 46, 10, 10, 10, 10, 10]
+    v, c = _verdict(r, "Fig. 6: 6-18")
+    assert v == "partly" and "2 (47)" in c["why"]
+    for x in (0, 3, 6):
+        r[x]["falsifications_per_interval"] = [40] * 10
+    assert _verdict(r, "Fig. 6: 6-18")[0] == "not reproduced"
+    # load far from 0.8 kflop/ms
+    r = copy.deepcopy(runs)
+    for x in (0, 3, 6):
+        r[x]["kflop_per_ms"] = 10.0
+    assert _verdict(r, "Fig. 6: average")[0] == "not reproduced"
+    # Slotine-Li stable at 5 Hz
+    r = copy.deepcopy(runs)
+    r[-1]["stable"] = True
+    assert _verdict(r, "Slotine-Li with the 5 Hz")[0] == "not reproduced"
+    # Slotine-Li converging
+    r = copy.deepcopy(runs)
+    r[9]["theta_rel_error_end_of_interval"] = [0.01] * 10
+    assert _verdict(r, "Fig. 5: Slotine-Li")[0] == "not reproduced"
+    # missing runs are "not measured", never a guess
+    assert _verdict([], "Fig. 5: unfalsified")[0] == "not measured"
+
+
+def test_run_metrics_of_an_unstable_run_has_nulls_and_is_strict_json():
+    spec = {"controller": "slotine-li", "estimator": None, "actuator_hz": 5, "torque_data": "applied",
+            "t_final": 1.0, "shortened": True, "heavy": False}
+    res, extra = paper.run_one(spec)
+    m = paper.run_metrics(spec, res, extra)
+    assert m["stable"] is False and "blow-up" in m["message"]
+    assert m["falsifications_per_interval"] == [None] * 10  # never completed an interval
+    assert m["max_tracking_error_after_1s"] == [None, None]
+    assert m["peak_torque"][0] > 1e3
+    json.dumps(m, allow_nan=False)
+
+
+def test_run_metrics_of_the_ellipsoid_run():
+    spec = {"controller": "unfalsified", "estimator": "ellipsoid", "actuator_hz": None, "torque_data": "applied",
+            "t_final": 1.0, "shortened": True, "heavy": False}
+    res, extra = paper.run_one(spec)
+    m = paper.run_metrics(spec, res, extra)
+    assert m["stable"]
+    assert all(isinstance(c, int) and c > 0 for c in m["falsifications_per_interval"][:2])
+    assert m["falsifications_per_interval"][2:] == [None] * 8
+    assert max(m["theta_rel_error_end_of_interval"][:2]) < 0.02
+    assert 0.05 < m["kflop_per_ms"] < 1.0  # counted Fogel-Huang work per ms
+    json.dumps(m, allow_nan=False)
+
+
+def test_report_contains_the_table_and_the_readings():
+    runs = _paperlike()
+    runs[2]["shortened"] = True
+    metrics = {"runs": runs, "claims": paper.evaluate_claims(runs), "wall_time_s": 12.3, "quick": False,
+               "workers": 2}
+    text = paper.render_report(metrics)
+    assert paper.claims_table(metrics["claims"]) in text
+    assert "| Claim of the paper | Paper | Measured here | Verdict | Why |" in text
+    for point in ("Sampling period", "Which torque is data", "Prior Theta0", "Ellipsoid reset",
+                  "Acceleration qdd", "Shortened runs"):
+        assert point in text
+    assert "Quick smoke run" not in text
+
+
+def test_run_specs_cover_the_issue():
+    specs = paper.run_specs()
+    keys = {(s["controller"], s["estimator"], s["actuator_hz"], s["torque_data"]) for s in specs}
+    for c, e in (("unfalsified", "lp"), ("unfalsified", "ellipsoid"), ("unfalsified", "validated"),
+                 ("slotine-li", None), ("kalman", None)):
+        for hz in (None, 20, 5):
+            for td in ("applied", "commanded"):
+                assert (c, e, hz, td) in keys
+    # only the ideal-actuator commanded runs (same data as applied) are shortened
+    assert all(s["actuator_hz"] is None and s["torque_data"] == "commanded" for s in specs if s["shortened"])
