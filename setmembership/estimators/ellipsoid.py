@@ -1,5 +1,6 @@
 """Recursive outer-bounding ellipsoid estimators (Fogel-Huang family)."""
 
+import numba
 import numpy as np
 
 from .. import config, kernels
@@ -13,6 +14,40 @@ METHODS = tuple(kernels.METHOD_CODES)
 
 _STATUS = tuple(Status)  # index -> enum member, cheaper than Status(code)
 _F64 = np.dtype(np.float64)
+
+# The hot paths call the compiled specialisation of a kernel directly (its
+# entry point), bypassing numba's type dispatch, which costs about 70 ns per
+# argument (ellipsoid_update_rows has 13). This is safe because the arguments
+# always have exactly the types below: the state arrays are created C-contiguous
+# float64, and user arrays are converted (or checked) at the boundary.
+_A1 = numba.types.float64[::1]
+_A2 = numba.types.float64[:, ::1]
+_UPDATE_SIG = (_A1, _A2, _A1, _A1, numba.types.float64, numba.types.float64, numba.types.int64,
+               numba.types.boolean, numba.types.float64, _A1)
+_ROWS_SIG = (_A1, _A2, _A1, _A2, _A1, _A1, numba.types.int64, numba.types.boolean,
+             numba.types.float64, numba.types.boolean, numba.types.boolean, numba.types.int8[::1], _A1)
+_update_entry = None
+_rows_entry = None
+
+
+def _entry_point(kernel, sig):
+    """The compiled (or cached) specialisation of ``kernel`` for ``sig``, callable from Python."""
+    compile_sig = getattr(kernel, "compile", None)
+    if compile_sig is None:  # NUMBA_DISABLE_JIT: the kernel is a plain Python function
+        return kernel
+    return compile_sig(sig)
+
+
+def _bind_update():
+    global _update_entry
+    _update_entry = _entry_point(kernels.ellipsoid_update, _UPDATE_SIG)
+    return _update_entry
+
+
+def _bind_rows():
+    global _rows_entry
+    _rows_entry = _entry_point(kernels.ellipsoid_update_rows, _ROWS_SIG)
+    return _rows_entry
 
 
 def _check_policy(on_inconsistent):
@@ -269,8 +304,8 @@ class EllipsoidEstimator:
                 raise ValueError(f"phi must have length {self._center.shape[0]}, got {phi.shape[0]}")
             yf = y if type(y) is float else _scalar(y, "y")
             bf = bound if type(bound) is float else _scalar(bound, "bound")
-            code = kernels.ellipsoid_update(self._center, self._shape, self._aux, phi, yf, bf,
-                                            self._code, self.tighten, self.inflation, self._work)
+            code = (_update_entry or _bind_update())(self._center, self._shape, self._aux, phi, yf, bf,
+                                                     self._code, self.tighten, self.inflation, self._work)
             if code > kernels.INCONSISTENT:
                 self._raise_invalid(phi[None, :], np.array([yf]), np.array([bf]), single=True)
             if code == kernels.INCONSISTENT:
@@ -331,13 +366,14 @@ class EllipsoidEstimator:
         m = Phi.shape[0]
         statuses = np.empty(m, dtype=np.int8)
         policy = self.on_inconsistent
+        rows = _rows_entry or _bind_rows()
         start = 0
         while start < m:
             if start == 0:
                 sub_phi, sub_y, sub_b, sub_st = Phi, y, b, statuses
             else:
                 sub_phi, sub_y, sub_b, sub_st = Phi[start:], y[start:], b[start:], statuses[start:]
-            stop = kernels.ellipsoid_update_rows(
+            stop = rows(
                 self._center, self._shape, self._aux, sub_phi, sub_y, sub_b, self._code,
                 self.tighten, self.inflation, policy != "status", policy == "raise",
                 sub_st, self._work)
@@ -356,8 +392,9 @@ class EllipsoidEstimator:
                                             b[row], self._code, self.tighten, self.inflation, self._work)
             statuses[row] = kernels.RESET if code != kernels.INCONSISTENT else kernels.INCONSISTENT
             start = row + 1
+        counts = self._counts
         for code in statuses.tolist():
-            self._counts[code] += 1
+            counts[code] += 1
         return statuses
 
     def _inconsistent_single(self, phi, y, bound):
