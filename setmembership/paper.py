@@ -501,7 +501,7 @@ def evaluate_claims(runs):
                 if worst is not None and seg[worst] is not None:
                     why += (f" (the 5 Hz run's largest error, {math.degrees(seg[worst]):.1f} deg, is in interval "
                             f"{worst}, just after a {'heavy-to-light' if worst % 2 == 0 else 'light-to-heavy'} "
-                            "switch: the lagging actuator delays the correction after the reset)")
+                            "switch)")
     add("Fig. 4: smallest tracking errors for unfalsified (ideal < 20 Hz < 5 Hz), then Slotine-Li (ideal, 20 Hz)",
         "ordering as stated", measured, verdict,
         why + "; measured after the 1 s start-up transient, applied torque data")
@@ -808,6 +808,8 @@ def render_report(metrics):
     if unstable:
         lines += ["", "Unstable or failed runs:", ""]
         lines += [f"* {_label(r)}: {r['message']}" for r in unstable]
+    if metrics.get("figure_note"):
+        lines += ["", f"**{metrics['figure_note']}**"]
     lines += ["", "## Figures", "",
               "* `fig4_tracking.png` -- joint tracking errors and commanded torques (Fig. 4)",
               "* `fig5_parameters.png` -- the four parameter estimates against the true square wave (Fig. 5)",
@@ -898,6 +900,13 @@ def reproduce(out="results", quick=False, progress=None, workers=None, figures=T
     runs = [run_metrics(specs[i], *results[i]) for i in range(len(specs))]
     claims = evaluate_claims(runs)
     files = ["metrics.json", "report.md"]
+    figure_note = None
+    if figures:
+        try:
+            import matplotlib  # noqa: F401  (only to know whether the figures can be drawn)
+        except ImportError:
+            figures = False
+            figure_note = "figures skipped: matplotlib is not installed (pip install \"setmembership[plot]\")"
     if figures:
         from . import plotting
 
@@ -908,7 +917,7 @@ def reproduce(out="results", quick=False, progress=None, workers=None, figures=T
         snaps = set_snapshots(ref) if ref is not None and ref.n_samples >= 1000 else []
         files += plotting.paper_figures(by, out, snaps)
     metrics = {"runs": runs, "claims": claims, "wall_time_s": time.perf_counter() - t_start, "quick": bool(quick),
-               "workers": workers, "files": files,
+               "workers": workers, "files": files, "figure_note": figure_note,
                "notes": "null means 'does not exist' (interval not simulated, unstable run); JSON has no NaN"}
     with open(os.path.join(out, "report.md"), "w") as fh:
         fh.write(render_report(metrics))
