@@ -57,15 +57,23 @@ __all__ = [
 ]
 
 # Status codes (the values of setmembership.Status).
+#: Status code: the ellipsoid was replaced by a smaller outer bound of its intersection with the strip.
 UPDATED = 0
+#: Status code: the strip does not cut the ellipsoid usefully; the state is unchanged.
 NO_INFORMATION = 1
+#: Status code: the strip misses the ellipsoid (every parameter falsified); the state is unchanged.
 INCONSISTENT = 2
+#: Status code: back to the prior, then the strip applied (the estimators' ``"reset"`` policy).
 RESET = 3
+#: Status code: non-finite data or a non-positive bound; the state is unchanged.
 INVALID_INPUT = 4
 
 # Method codes.
+#: Method code: Fogel-Huang minimal-volume weight.
 MIN_VOLUME = 0
+#: Method code: minimal-trace weight.
 MIN_TRACE = 1
+#: Method code: Dasgupta-Huang weight (minimal bound :math:`\\sigma^2`).
 DASGUPTA_HUANG = 2
 
 #: Public method names and their kernel codes.

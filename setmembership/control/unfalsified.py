@@ -328,6 +328,15 @@ class UnfalsifiedController:
         A pending centre whose due time has come (``t >= due``) enters first.
         With ``t=None`` a pending centre enters unconditionally.
 
+        Parameters
+        ----------
+        q, qd : array_like (2,)
+            Measured joint angles and velocities.
+        q_des, qd_des, qdd_des : array_like (2,)
+            Desired angles, velocities and accelerations.
+        t : float, optional
+            Sample time (s).
+
         Returns
         -------
         u : ndarray (2,)

@@ -17,7 +17,7 @@ __all__ = ["ValidatedEstimator", "first_violated_strip"]
 
 @numba.njit(cache=True)
 def first_violated_strip(Phi, lo, hi, theta, rtol):
-    """Index of the first strip ``lo_i <= Phi_i theta <= hi_i`` that ``theta`` violates, or -1.
+    """Index of the first strip ``lo_i <= Phi_i theta <= hi_i`` (rows of ``Phi``) that ``theta`` violates, or -1.
 
     A strip passes with a slack of ``rtol * (|lo_i| + |hi_i| + sum_j |Phi_ij theta_j|)``
     (infinite ``lo``/``hi``, left by pruning, always pass).
@@ -178,7 +178,14 @@ class ValidatedEstimator:
         return new
 
     def contains(self, theta, tol=config.CONTAINS_TOL):
-        """Whether ``theta`` is in the exact unfalsified set (the stored strips and the prior)."""
+        """Whether ``theta`` is in the exact unfalsified set (the stored strips and the prior).
+
+        Parameters
+        ----------
+        theta : array_like (n,)
+        tol : float
+            Relative tolerance, as in :meth:`PolytopeEstimator.contains`.
+        """
         return self.polytope.contains(theta, tol)
 
     def interval_hull(self):
@@ -186,7 +193,13 @@ class ValidatedEstimator:
         return self.polytope.interval_hull()
 
     def chebyshev_center(self, reference=None):
-        """The exact part's Chebyshev centre (largest inscribed ball), as ``(center, radius)``."""
+        """The exact part's Chebyshev centre (largest inscribed ball), as ``(center, radius)``.
+
+        Parameters
+        ----------
+        reference : array_like (n,), optional
+            Tie-break target (default: the ellipsoid centre).
+        """
         if reference is None:
             reference = self.ellipsoid.center
         return self.polytope.chebyshev_center(reference=reference)
@@ -206,13 +219,37 @@ class ValidatedEstimator:
         ``"raise"`` both are rolled back to before the call; with ``"status"``
         the offending strip is skipped by both; with ``"reset"`` both restart
         from the prior at the offending strip.
+
+        Parameters
+        ----------
+        phi : array_like, shape (n,) or (m, n)
+            Regressor row(s).
+        y : float or array_like, shape (m,)
+            Measured output(s).
+        bound : float or array_like, shape (m,)
+            Noise bound(s) :math:`\\gamma > 0`.
+
+        Returns
+        -------
+        Status or ndarray of int8
         """
         st = self._update(phi, y, bound, batch=False)
         single = np.ndim(phi) == 1  # valid after _update accepted phi
         return Status(int(st[0])) if single else st
 
     def update_batch(self, Phi, y, bounds):
-        """Process a whole record in both parts (see :meth:`EllipsoidEstimator.update_batch`)."""
+        """Process a whole record in both parts (see :meth:`EllipsoidEstimator.update_batch`).
+
+        Parameters
+        ----------
+        Phi : array_like, shape (N, n)
+        y : array_like, shape (N,)
+        bounds : float or array_like, shape (N,)
+
+        Returns
+        -------
+        ndarray of int8, shape (N,)
+        """
         return self._update(Phi, y, bounds, batch=True)
 
     # ---------------------------------------------------------------- private
