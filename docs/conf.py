@@ -67,7 +67,8 @@ from sphinx.pycode import ModuleAnalyzer  # noqa: E402
 
 API_MODULES = ["setmembership.estimators", "setmembership.sets", "setmembership.kernels",
                "setmembership.plants", "setmembership.control", "setmembership.simulate",
-               "setmembership.config", "setmembership.status"]
+               "setmembership.config", "setmembership.status", "setmembership.paper",
+               "setmembership.compare", "setmembership.plotting", "setmembership.cli"]
 
 
 def _attr_docs(modname):
