@@ -362,21 +362,38 @@ class EllipsoidEstimator:
         return Phi, y, b
 
     def _update_rows(self, Phi, y, bounds, phi_name="phi", bound_name="bound"):
-        Phi, y, b = self._coerce_rows(Phi, y, bounds, phi_name, bound_name)
+        if (type(y) is np.ndarray and type(bounds) is np.ndarray and y.dtype is _F64
+                and bounds.dtype is _F64 and y.ndim == 1 and bounds.ndim == 1
+                and Phi.shape[1] == self._center.shape[0] and y.shape[0] == Phi.shape[0]
+                and bounds.shape[0] == Phi.shape[0] and y.flags.c_contiguous and bounds.flags.c_contiguous):
+            b = bounds  # the common case, already what _coerce_rows would return
+        else:
+            Phi, y, b = self._coerce_rows(Phi, y, bounds, phi_name, bound_name)
         m = Phi.shape[0]
         statuses = np.empty(m, dtype=np.int8)
+        policy = self.on_inconsistent
+        stop = (_rows_entry or _bind_rows())(
+            self._center, self._shape, self._aux, Phi, y, b, self._code, self.tighten, self.inflation,
+            policy != "status", policy == "raise", statuses, self._work)
+        if stop < 0:  # the common case: all rows processed in one call
+            counts = self._counts
+            for code in statuses.tolist():
+                counts[code] += 1
+            return statuses
+        return self._finish_rows(Phi, y, b, statuses, stop, phi_name, bound_name)
+
+    def _finish_rows(self, Phi, y, b, statuses, stop, phi_name, bound_name):
+        """Continue :meth:`_update_rows` after the kernel stopped at row ``stop``."""
+        m = Phi.shape[0]
         policy = self.on_inconsistent
         rows = _rows_entry or _bind_rows()
         start = 0
         while start < m:
-            if start == 0:
-                sub_phi, sub_y, sub_b, sub_st = Phi, y, b, statuses
-            else:
-                sub_phi, sub_y, sub_b, sub_st = Phi[start:], y[start:], b[start:], statuses[start:]
-            stop = rows(
-                self._center, self._shape, self._aux, sub_phi, sub_y, sub_b, self._code,
-                self.tighten, self.inflation, policy != "status", policy == "raise",
-                sub_st, self._work)
+            if start > 0:
+                stop = rows(
+                    self._center, self._shape, self._aux, Phi[start:], y[start:], b[start:], self._code,
+                    self.tighten, self.inflation, policy != "status", policy == "raise",
+                    statuses[start:], self._work)
             if stop < 0:
                 break
             row = start + stop
