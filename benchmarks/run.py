@@ -1,0 +1,600 @@
+#!/usr/bin/env python
+"""Benchmarks of setmembership, every comparison measured side by side in one run.
+
+Usage::
+
+    python benchmarks/run.py              # full sizes (a few minutes)
+    python benchmarks/run.py --smoke      # tiny sizes, a smoke test for CI
+    python benchmarks/run.py --json out.json
+
+Prints one table (markdown) and writes the numbers as JSON (default
+``benchmarks/results.json``; with ``--smoke`` a file in the temporary directory).
+Standard-library timers only (``time.perf_counter``); every timing is the best
+of several repetitions. The process uses a fresh, private numba cache
+(``NUMBA_CACHE_DIR``), so that the compiled code is the code of this checkout;
+the start-up rows run fresh interpreters with their own caches.
+
+Sections:
+
+1. the ellipsoid update per strip in a numba batch (``ellipsoid_update_rows``)
+   for n = 2, 4, 10, 40, 100, and the fitted growth exponent in n;
+2. one arm sample (2 strips, n = 4) through the public ``EllipsoidEstimator.update``,
+   through filterpy's ``KalmanFilter`` predict + update and through a plain-numpy
+   implementation of the same ellipsoid update;
+3. the LP (Chebyshev) centre of the exact polytope at 100, 1000, 5000 stored
+   samples against one ellipsoid update, without and with the ellipsoid pre-filter
+   (``PolytopeEstimator.prune(ellipsoid=...)``);
+4. the closed loop: the 5 s paper scenario with the ellipsoid, the LP and Slotine-Li;
+5. start-up: import and first update in a fresh process, empty and warm numba cache;
+6. memory: the ellipsoid estimator against the polytope, with and without pruning.
+"""
+
+import argparse
+import json
+import math
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+# a fresh numba cache for this process, before numba is imported
+_CACHE_DIR = tempfile.mkdtemp(prefix="sm-bench-numba-")
+os.environ["NUMBA_CACHE_DIR"] = _CACHE_DIR
+
+import numpy as np  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+if ROOT not in sys.path:
+    sys.path.insert(0, ROOT)
+
+import numba  # noqa: E402
+
+import setmembership as sm  # noqa: E402
+from setmembership import kernels  # noqa: E402
+from setmembership.control import (ComputedTorqueController, SlotineLiController,  # noqa: E402
+                                   UnfalsifiedController, physical_prior)
+from setmembership.plants.two_link import TwoLinkArm  # noqa: E402
+from setmembership.simulate import Scenario, paper_scenario, simulate  # noqa: E402
+
+DBAR = np.array([2.0, 4.0])
+ROWS = []     # (section, name, value, unit, note)
+TARGETS = []  # (target, measured, met)
+
+
+def row(section, name, value, unit, note=""):
+    ROWS.append({"section": section, "name": name, "value": value, "unit": unit, "note": note})
+    return value
+
+
+def target(text, measured, met):
+    TARGETS.append({"target": text, "measured": measured, "met": bool(met)})
+
+
+def best_time(fn, number, repeat):
+    """Best wall time of ``fn()`` per call over ``repeat`` runs of ``number`` calls."""
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / number)
+    return best
+
+
+def machine():
+    cpu = "unknown"
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        cpu = platform.processor() or "unknown"
+    import scipy
+    try:
+        import filterpy
+        fp = filterpy.__version__
+    except ImportError:
+        fp = None
+    return {"cpu": cpu, "cores": os.cpu_count(), "platform": platform.platform(),
+            "python": platform.python_version(), "numba": numba.__version__, "numpy": np.__version__,
+            "scipy": scipy.__version__, "filterpy": fp,
+            "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE")}
+
+
+# ---------------------------------------------------------------------------
+# data: samples of the two-link arm under a fixed computed-torque controller
+# ---------------------------------------------------------------------------
+
+
+def arm_samples(n_samples):
+    """``(Phi (N, 2, 4), y (N, 2))`` from a closed loop with the light load (consistent data)."""
+    sc = Scenario(t_final=n_samples * 1e-3, thetas=[TwoLinkArm.LIGHT_LOAD], reset_on_switch=False)
+    res = simulate(sc, ComputedTorqueController(TwoLinkArm.LIGHT_LOAD))
+    arm = TwoLinkArm()
+    Phi = np.array([arm.regressor(q, qd, qdd) for q, qd, qdd in zip(res.q, res.qd, res.qdd)])
+    return Phi, np.ascontiguousarray(res.u_applied)
+
+
+# ---------------------------------------------------------------------------
+# 1. batch kernel
+# ---------------------------------------------------------------------------
+
+
+def bench_batch(ns, n_strips, repeat):
+    sec = "1 batch kernel"
+    rng = np.random.default_rng(1)
+    out = {}
+    for n in ns:
+        N = max(200, n_strips // max(1, n // 10))
+        theta = rng.uniform(-5, 5, n)
+        Phi = rng.normal(size=(N, n))
+        y = Phi @ theta + rng.uniform(-1.0, 1.0, N)
+        b = np.ones(N)
+        est = sm.EllipsoidEstimator.from_box(-10 * np.ones(n), 10 * np.ones(n), on_inconsistent="status")
+        c0, P0, a0, work = est.center.copy(), est.shape.copy(), np.ones(1), kernels.workspace(n)
+        st = np.empty(N, dtype=np.int8)
+        args = [None]
+
+        def setup():
+            args[0] = (c0.copy(), P0.copy(), a0.copy())
+
+        def run():
+            c, P, a = args[0]
+            kernels.ellipsoid_update_rows(c, P, a, Phi, y, b, kernels.MIN_VOLUME, True, config_inflation(),
+                                          False, False, st, work)
+
+        setup()
+        run()  # compile / load
+        best = math.inf
+        for _ in range(repeat):
+            setup()
+            t0 = time.perf_counter()
+            run()
+            best = min(best, time.perf_counter() - t0)
+        ns_strip = best / N * 1e9
+        frac = float((st == kernels.UPDATED).mean())
+        out[n] = ns_strip
+        row(sec, f"ns per strip, n = {n}", round(ns_strip, 1), "ns",
+            f"{N} strips from the prior, {100 * frac:.1f}% of them cut the ellipsoid")
+    if len(ns) >= 2:
+        x = np.log(np.array(list(out)))
+        yv = np.log(np.array(list(out.values())))
+        slope = float(np.polyfit(x, yv, 1)[0])
+        big = [n for n in out if n >= 10]
+        row(sec, "growth exponent (fit n = %s)" % ", ".join(map(str, out)), round(slope, 2), "",
+            "t ~ n^p; the work is O(n^2), per-strip overhead dominates at small n")
+        if len(big) >= 2:
+            xb = np.log(np.array(big, dtype=float))
+            yb = np.log(np.array([out[n] for n in big]))
+            row(sec, "growth exponent (fit n = %s)" % ", ".join(map(str, big)),
+                round(float(np.polyfit(xb, yb, 1)[0]), 2), "", "")
+    # every strip cuts: blocks of 8 n strips, each block started from the prior (a user's jitted loop)
+    n = 4 if 4 in ns else ns[0]
+    N = n_strips
+    theta = rng.uniform(-5, 5, n)
+    Phi = rng.normal(size=(N, n))
+    y = Phi @ theta + rng.uniform(-1.0, 1.0, N)
+    b = np.ones(N)
+    est = sm.EllipsoidEstimator.from_box(-10 * np.ones(n), 10 * np.ones(n))
+    c0, P0 = est.center.copy(), est.shape.copy()
+    st = np.empty(N, dtype=np.int8)
+    c, P, a, work = c0.copy(), P0.copy(), np.ones(1), kernels.workspace(n)
+    _blocks_from_prior(c0, P0, c, P, a, Phi, y, b, 8 * n, config_inflation(), work, st)
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        _blocks_from_prior(c0, P0, c, P, a, Phi, y, b, 8 * n, config_inflation(), work, st)
+        best = min(best, time.perf_counter() - t0)
+    frac = float((st == kernels.UPDATED).mean())
+    row(sec, f"ns per strip, n = {n}, mostly cutting strips", round(best / N * 1e9, 1), "ns",
+        f"jitted loop over ellipsoid_update, blocks of {8 * n} strips from the prior "
+        f"(incl. the reset), {100 * frac:.0f}% cut")
+    return out
+
+
+def config_inflation():
+    return sm.config.SAFETY_INFLATION
+
+
+@numba.njit(cache=True)
+def _blocks_from_prior(c0, P0, c, P, aux, Phi, y, b, block, inflation, work, statuses):
+    n = c0.shape[0]
+    for start in range(0, Phi.shape[0], block):
+        for i in range(n):
+            c[i] = c0[i]
+            for j in range(n):
+                P[i, j] = P0[i, j]
+        aux[0] = 1.0
+        for k in range(start, min(start + block, Phi.shape[0])):
+            statuses[k] = kernels.ellipsoid_update(c, P, aux, Phi[k], y[k], b[k], kernels.MIN_VOLUME, True,
+                                                   inflation, work)
+    return 0
+
+
+# ---------------------------------------------------------------------------
+# 2. one arm sample: public update vs filterpy vs numpy
+# ---------------------------------------------------------------------------
+
+
+def numpy_min_volume_update(c, P, phi, y, gamma, inflation):
+    """The min-volume Fogel-Huang update with strip tightening, in plain numpy (no rounding guard)."""
+    n = c.shape[0]
+    eps = y - phi @ c
+    Pphi = P @ phi
+    G = phi @ Pphi
+    sg = math.sqrt(G)
+    if abs(eps) > gamma + sg:
+        return c, P, 2
+    lo, hi = max(eps - gamma, -sg), min(eps + gamma, sg)
+    eps, gamma = 0.5 * (hi + lo), max(0.5 * (hi - lo), sm.config.MIN_STRIP_RATIO * sg)
+    g, e = G / gamma ** 2, eps ** 2 / gamma ** 2
+    c0 = n * (1.0 - e) - g
+    if not c0 < 0.0:
+        return c, P, 1
+    a2, a1 = (n - 1) * g * g, (2.0 * n - 1.0 - g + e) * g
+    sq = math.sqrt(a1 * a1 - 4.0 * a2 * c0)
+    rho = -2.0 * c0 / (a1 + sq) if a1 > 0.0 else (sq - a1) / (2.0 * a2)
+    D = gamma ** 2 + rho * G
+    s2 = 1.0 + rho - rho * eps ** 2 / D
+    return c + (rho * eps / D) * Pphi, (s2 * (1.0 + inflation)) * (P - (rho / D) * np.outer(Pphi, Pphi)), 0
+
+
+def bench_sample(Phi, Y, number, repeat):
+    sec = "2 one arm sample"
+    lower, upper = -100 * np.ones(4), 100 * np.ones(4)
+    samples = [(np.ascontiguousarray(Phi[k]), np.ascontiguousarray(Y[k])) for k in range(Phi.shape[0])]
+    K = len(samples)
+    proto = sm.EllipsoidEstimator.from_box(lower, upper, on_inconsistent="status")
+    proto.copy().update(samples[0][0], samples[0][1], DBAR)  # compile / load
+
+    def ell_run():
+        est = proto.copy()
+        upd = est.update
+        for phi, y in samples:
+            upd(phi, y, DBAR)
+        return est
+
+    t_ell = best_time(ell_run, number, repeat) / K
+    row(sec, "public EllipsoidEstimator.update (2 strips)", round(t_ell * 1e6, 3), "us",
+        f"n = 4, phi (2, 4), y and bound (2,) float64 arrays; mean over {K} consecutive arm samples")
+    # 1-D strip
+    rows1 = [(p[i].copy(), float(y[i])) for p, y in samples for i in range(2)]
+
+    def ell1_run():
+        est = proto.copy()
+        upd = est.update
+        for i, (phi, y) in enumerate(rows1):
+            upd(phi, y, 2.0 if i % 2 == 0 else 4.0)
+
+    t_ell1 = best_time(ell1_run, number, repeat) / len(rows1)
+    row(sec, "public EllipsoidEstimator.update (1 strip, 1-D phi)", round(t_ell1 * 1e6, 3), "us", "")
+
+    # plain numpy, same update
+    infl = sm.config.SAFETY_INFLATION
+
+    def np_run():
+        c, P = proto.center.copy(), proto.shape.copy()
+        for phi, y in samples:
+            for i in range(2):
+                c, P, _ = numpy_min_volume_update(c, P, phi[i], y[i], DBAR[i], infl)
+        return c
+
+    t_np = best_time(np_run, number, repeat) / K
+    c_np = np_run()
+    c_lib = ell_run().center
+    agree = float(np.abs(c_np - c_lib).max() / (1.0 + np.abs(c_lib).max()))
+    row(sec, "plain-numpy ellipsoid update (2 strips)", round(t_np * 1e6, 2), "us",
+        f"same min-volume update; centre after {K} samples agrees to {agree:.1e} (relative)")
+    row(sec, "ratio numpy / public update", round(t_np / t_ell, 1), "x", "")
+
+    # filterpy
+    t_kf = None
+    try:
+        from filterpy.kalman import KalmanFilter
+    except ImportError:
+        row(sec, "filterpy KalmanFilter", "n/a", "", "filterpy not installed")
+    else:
+        R = np.diag(DBAR ** 2 / 3.0)
+
+        def kf_run():
+            kf = KalmanFilter(dim_x=4, dim_z=2)
+            kf.x = 0.5 * np.ones((4, 1))
+            kf.P = np.eye(4) * 1e4
+            kf.F = np.eye(4)
+            kf.Q = np.zeros((4, 4))
+            kf.R = R
+            for phi, y in samples:
+                kf.predict()
+                kf.update(y, H=phi)
+
+        t_kf = best_time(kf_run, number, repeat) / K
+        row(sec, "filterpy KalmanFilter predict + update (2 rows)", round(t_kf * 1e6, 2), "us",
+            "dim_x = 4, dim_z = 2, H = phi per sample")
+        row(sec, "ratio filterpy / public update", round(t_kf / t_ell, 1), "x", "")
+    return t_ell, t_kf, t_np
+
+
+# ---------------------------------------------------------------------------
+# 3. LP centre vs ellipsoid update, with and without the ellipsoid pre-filter
+# ---------------------------------------------------------------------------
+
+
+def bench_lp(Phi, Y, sizes, t_ell, repeat):
+    sec = "3 LP centre"
+    box = sm.Box(-100 * np.ones(4), 100 * np.ones(4))
+    results = {}
+    for S in sizes:
+        P2, y2, b2 = Phi[:S].reshape(-1, 4), Y[:S].reshape(-1), np.tile(DBAR, S)
+        poly = sm.PolytopeEstimator(box, on_inconsistent="status")
+        poly.update_batch(P2, y2, b2)
+        reps = repeat if S <= 1000 else max(1, repeat // 2)
+        t_lp = best_time(poly.chebyshev_center, 1, reps)
+        it = poly.last_solve.get("iterations")
+        rows_lp = poly.n_constraints
+        row(sec, f"Chebyshev centre, {S} samples", round(t_lp * 1e3, 2), "ms",
+            f"{rows_lp} half-spaces ({poly.n_strips} strips stored), 2 HiGHS LPs, {it} iterations")
+        row(sec, f"ratio LP / one ellipsoid update, {S} samples", round(t_lp / t_ell), "x",
+            "one update = one 2-strip sample through the public update")
+        ell = sm.EllipsoidEstimator.from_box(box.lower, box.upper, on_inconsistent="status")
+        ell.update_batch(P2, y2, b2)
+        pruned = poly.copy()
+        t0 = time.perf_counter()
+        pruned.prune(ellipsoid=ell)
+        t_prune = time.perf_counter() - t0
+        t_lp2 = best_time(pruned.chebyshev_center, 1, reps)
+        row(sec, f"with ellipsoid pre-filter, {S} samples", round(t_lp2 * 1e3, 2), "ms",
+            f"{pruned.n_constraints} of {rows_lp} half-spaces kept; prune took {t_prune * 1e3:.2f} ms")
+        results[S] = (t_lp, t_lp2)
+        if S == sizes[0]:
+            exact = pruned.copy()
+            t0 = time.perf_counter()
+            exact.prune(exact=True)
+            t_exact = time.perf_counter() - t0
+            t_lp3 = best_time(exact.chebyshev_center, 1, reps)
+            row(sec, f"after exact pruning (one LP per half-space), {S} samples", round(t_lp3 * 1e3, 2), "ms",
+                f"{exact.n_constraints} of {rows_lp} half-spaces kept; prune took {t_exact:.2f} s")
+    return results
+
+
+# ---------------------------------------------------------------------------
+# 4. closed loop
+# ---------------------------------------------------------------------------
+
+
+def bench_closed_loop(t_final, repeat):
+    sec = "4 closed loop"
+    sc = paper_scenario(t_final=t_final)
+    box = sm.Box(*physical_prior())
+    out = {}
+    makers = {
+        "ellipsoid": lambda: UnfalsifiedController(
+            sm.EllipsoidEstimator.from_box(*physical_prior(), on_inconsistent="status")),
+        "LP (polytope)": lambda: UnfalsifiedController(sm.PolytopeEstimator(box, on_inconsistent="status")),
+        "Slotine-Li": lambda: SlotineLiController(),
+    }
+    for name, make in makers.items():
+        ctl = make()
+        simulate(Scenario(t_final=0.01), ctl)  # warm-up (compile / load)
+        reps = repeat if name != "LP (polytope)" else 1
+        best, res = math.inf, None
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            res = simulate(sc, ctl)
+            best = min(best, time.perf_counter() - t0)
+        extra = ""
+        if name != "Slotine-Li":
+            extra = f"; {len(res.falsification_times)} falsifications"
+        row(sec, f"{t_final:g} s paper scenario, {name}", round(best, 4), "s",
+            f"{res.n_samples} samples, {res.n_samples / best:,.0f} samples/s, stable={res.stable}{extra}")
+        out[name] = best
+    return out
+
+
+# ---------------------------------------------------------------------------
+# 5. start-up
+# ---------------------------------------------------------------------------
+
+_STARTUP = r"""
+import time
+t0 = time.perf_counter()
+import numpy as np
+import setmembership as sm
+t1 = time.perf_counter()
+est = sm.EllipsoidEstimator.from_box(-100 * np.ones(4), 100 * np.ones(4))
+est.update(np.array([[1.0, 0.5, 0.2, 0.1], [0.0, 1.0, 0.3, 0.2]]), np.array([1.0, 2.0]), np.array([2.0, 4.0]))
+t2 = time.perf_counter()
+import sys
+heavy = [m for m in ("scipy.optimize", "filterpy", "matplotlib") if m in sys.modules]
+print(t1 - t0, t2 - t1, ",".join(heavy))
+"""
+
+
+def _fresh_process(cache_dir):
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, "-c", _STARTUP], env=env, cwd=ROOT, capture_output=True,
+                         text=True, check=True)
+    wall = time.perf_counter() - t0
+    t_imp, t_first, heavy = (out.stdout.split() + [""])[:3]
+    return wall, float(t_imp), float(t_first), heavy
+
+
+def bench_startup(warm_repeats, cold=True):
+    sec = "5 start-up"
+    if not cold:  # smoke: only the warm case, in this process's cache (already holds the kernels)
+        wall, t_imp, t_first, heavy = _fresh_process(_CACHE_DIR)
+        row(sec, "warm cache: import + first update", round(t_imp + t_first, 3), "s",
+            f"import {t_imp:.3f} s, first update {t_first:.3f} s; process wall {wall:.2f} s")
+        return t_imp + t_first
+    cache = tempfile.mkdtemp(prefix="sm-bench-startup-")
+    try:
+        wall, t_imp, t_first, heavy = _fresh_process(cache)
+        row(sec, "empty cache: import + first update", round(t_imp + t_first, 3), "s",
+            f"import {t_imp:.3f} s, first update {t_first:.3f} s (compiles); process wall {wall:.2f} s")
+        best = None
+        for _ in range(warm_repeats):
+            r = _fresh_process(cache)
+            if best is None or r[1] + r[2] < best[1] + best[2]:
+                best = r
+        wall, t_imp, t_first, heavy = best
+        row(sec, "warm cache: import + first update", round(t_imp + t_first, 3), "s",
+            f"import {t_imp:.3f} s, first update {t_first:.3f} s; process wall {wall:.2f} s; "
+            f"imported eagerly: {heavy or 'none of scipy.optimize/filterpy/matplotlib'}")
+        return t_imp + t_first
+    finally:
+        shutil.rmtree(cache, ignore_errors=True)
+
+
+# ---------------------------------------------------------------------------
+# 6. memory
+# ---------------------------------------------------------------------------
+
+
+def _ell_bytes(est):
+    return sum(v.nbytes for v in vars(est).values() if isinstance(v, np.ndarray))
+
+
+def _poly_bytes(poly):
+    return sum(v.nbytes for v in vars(poly).values() if isinstance(v, np.ndarray))
+
+
+def bench_memory(Phi, Y, checkpoints, chunk):
+    import tracemalloc
+    sec = "6 memory"
+    box = sm.Box(-100 * np.ones(4), 100 * np.ones(4))
+    est = sm.EllipsoidEstimator.from_box(box.lower, box.upper, on_inconsistent="status")
+    poly = sm.PolytopeEstimator(box, on_inconsistent="status")
+    pruned = sm.PolytopeEstimator(box, on_inconsistent="status")
+    est.update(Phi[0], Y[0], DBAR)
+    est.reset()
+    ell_sizes, poly_sizes, pruned_sizes, pruned_rows, poly_rows = [], [], [], [], []
+    tracemalloc.start()
+    base = tracemalloc.get_traced_memory()[0]
+    k = 0
+    for S in checkpoints:
+        for j in range(k, S):
+            est.update(Phi[j], Y[j], DBAR)
+        k = S
+        ell_sizes.append(_ell_bytes(est))
+    ell_growth = tracemalloc.get_traced_memory()[0] - base
+    tracemalloc.stop()
+    k = 0
+    max_rows = 0
+    for S in checkpoints:
+        P2, y2 = Phi[k:S].reshape(-1, 4), Y[k:S].reshape(-1)
+        poly.update_batch(P2, y2, np.tile(DBAR, S - k))
+        for a in range(k, S, chunk):
+            e = min(S, a + chunk)
+            pruned.update_batch(Phi[a:e].reshape(-1, 4), Y[a:e].reshape(-1), np.tile(DBAR, e - a))
+            est2 = _ellipsoid_on(Phi[:e], Y[:e], box)
+            pruned.prune(ellipsoid=est2)
+            max_rows = max(max_rows, pruned.n_constraints)
+        k = S
+        poly_sizes.append(_poly_bytes(poly))
+        poly_rows.append(poly.n_constraints)
+        pruned_sizes.append(_poly_bytes(pruned))
+        pruned_rows.append(pruned.n_constraints)
+    cps = ", ".join(map(str, checkpoints))
+    row(sec, f"ellipsoid estimator arrays after {cps} samples", " / ".join(map(str, ell_sizes)), "bytes",
+        f"tracemalloc: {ell_growth} bytes net growth over {checkpoints[-1]} updates")
+    row(sec, f"polytope arrays after {cps} samples", " / ".join(map(str, poly_sizes)), "bytes",
+        "half-spaces: " + " / ".join(map(str, poly_rows)))
+    row(sec, f"polytope pruned by the ellipsoid every {chunk} samples", " / ".join(map(str, pruned_sizes)),
+        "bytes", "half-spaces: " + " / ".join(map(str, pruned_rows)) + f" (max {max_rows})")
+    return ell_sizes, poly_sizes, pruned_sizes
+
+
+_ELL_CACHE = {}
+
+
+def _ellipsoid_on(Phi, Y, box):
+    """The ellipsoid estimator fed the first ``len(Phi)`` samples (incrementally, cached)."""
+    est, k = _ELL_CACHE.get("est", (None, 0))
+    if est is None or k > len(Phi):
+        est, k = sm.EllipsoidEstimator.from_box(box.lower, box.upper, on_inconsistent="status"), 0
+    if len(Phi) > k:
+        est.update_batch(Phi[k:].reshape(-1, 4), Y[k:].reshape(-1), np.tile(DBAR, len(Phi) - k))
+    _ELL_CACHE["est"] = (est, len(Phi))
+    return est
+
+
+# ---------------------------------------------------------------------------
+# report
+# ---------------------------------------------------------------------------
+
+
+def print_table():
+    lines = ["| Section | Benchmark | Value | Unit | Notes |", "|---|---|---:|---|---|"]
+    for r in ROWS:
+        lines.append(f"| {r['section']} | {r['name']} | {r['value']} | {r['unit']} | {r['note']} |")
+    lines += ["", "| Target | Measured | Met |", "|---|---|---|"]
+    for t in TARGETS:
+        lines.append(f"| {t['target']} | {t['measured']} | {'yes' if t['met'] else 'NO'} |")
+    print("\n".join(lines))
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--smoke", action="store_true", help="tiny sizes (CI smoke test)")
+    parser.add_argument("--json", default=None, help="where to write the JSON results")
+    args = parser.parse_args(argv)
+    smoke = args.smoke
+    t_start = time.perf_counter()
+    info = machine()
+    if smoke:
+        ns, n_strips, rep = (2, 4), 2000, 3
+        n_samples, lp_sizes, loop_t, checkpoints, chunk = 300, (20, 100), 0.2, (50, 100, 200), 50
+        sample_number, sample_rep, warm = 1, 2, 1
+    else:
+        ns, n_strips, rep = (2, 4, 10, 40, 100), 20000, 30
+        n_samples, lp_sizes, loop_t, checkpoints, chunk = 5000, (100, 1000, 5000), 5.0, (100, 1000, 5000), 100
+        sample_number, sample_rep, warm = 3, 10, 3
+    Phi, Y = arm_samples(n_samples)
+
+    batch = bench_batch(ns, n_strips, rep)
+    t_ell, t_kf, t_np = bench_sample(Phi[: min(2000, n_samples)], Y[: min(2000, n_samples)],
+                                     sample_number, sample_rep)
+    lp = bench_lp(Phi, Y, lp_sizes, t_ell, 3)
+    loop = bench_closed_loop(loop_t, 3)
+    startup = bench_startup(warm, cold=not smoke)
+    bench_memory(Phi, Y, checkpoints, chunk)
+
+    if 4 in batch:
+        target("<= 40 ns per strip, batch kernel, n = 4", f"{batch[4]:.1f} ns", batch[4] <= 40)
+    target("<= 2 us per 2-strip sample, public update", f"{t_ell * 1e6:.2f} us", t_ell <= 2e-6)
+    if t_kf is not None:
+        target(">= 20x faster than filterpy KalmanFilter", f"{t_kf / t_ell:.0f}x", t_kf / t_ell >= 20)
+    if 1000 in lp:
+        r = lp[1000][0] / t_ell
+        target(">= 10000x cheaper than one LP re-solve at 1000 samples", f"{r:,.0f}x", r >= 1e4)
+    if loop_t == 5.0:
+        t = loop["ellipsoid"]
+        target("5 s closed loop with the ellipsoid <= 0.3 s", f"{t:.3f} s", t <= 0.3)
+    target("warm cache: import + first update <= 1.5 s", f"{startup:.2f} s", startup <= 1.5)
+
+    print(f"setmembership benchmarks{' (smoke)' if smoke else ''}: {info['cpu']}, {info['cores']} cores, "
+          f"Python {info['python']}, numba {info['numba']}, numpy {info['numpy']}, scipy {info['scipy']}, "
+          f"filterpy {info['filterpy']}" + (f", OPENBLAS_CORETYPE={info['OPENBLAS_CORETYPE']}"
+                                            if info["OPENBLAS_CORETYPE"] else ""))
+    print()
+    print_table()
+    path = args.json or (os.path.join(tempfile.gettempdir(), "setmembership-bench-smoke.json") if smoke
+                         else os.path.join(HERE, "results.json"))
+    with open(path, "w") as fh:
+        json.dump({"machine": info, "smoke": smoke, "rows": ROWS, "targets": TARGETS,
+                   "wall_s": time.perf_counter() - t_start}, fh, indent=1)
+    print(f"\nwritten {path} ({time.perf_counter() - t_start:.1f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main())
+    finally:
+        shutil.rmtree(_CACHE_DIR, ignore_errors=True)
