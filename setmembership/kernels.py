@@ -462,6 +462,24 @@ def ellipsoid_update(center, shape, aux, phi, y, bound, method, tighten, inflati
         sigma2 = aux[0]
         lam = dasgupta_huang_weight(g_abs / sigma2, eps * eps, bound2, sigma2, _DH_MAX_WEIGHT)
         rho = lam * bound2 / ((1.0 - lam) * sigma2)
+        if rho > 0.0:
+            # Safeguard: the DH weight minimises the scale sigma^2, not the set. With
+            # sigma^2 near gamma^2 it takes lambda -> alpha and stretches the ellipsoid
+            # by s2 ~ 1/(1-alpha) across phi at every step, so that directions the data
+            # do not excite grow without bound (until the shape is numerically
+            # singular). A step that would increase the volume or the trace (the sum
+            # of squared semi-axes) is skipped: the old, sound set is kept.
+            denom = bound2 + rho * g_abs
+            k_dh = rho / denom
+            s2_dh = 1.0 + rho - rho * eps * eps / denom
+            trace = 0.0
+            pphi2 = 0.0
+            for i in range(n):
+                trace += shape[i, i]
+                pphi2 += work[i] * work[i]
+            if not (s2_dh > 0.0 and n * math.log(s2_dh) + math.log(bound2 / denom) < 0.0
+                    and s2_dh * (trace - k_dh * pphi2) <= trace):
+                return NO_INFORMATION
     if not rho > 0.0:
         return NO_INFORMATION
     s2 = apply_weight(center, shape, work, g_abs, eps, bound, rho, inflation)

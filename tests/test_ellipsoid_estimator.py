@@ -37,7 +37,7 @@ def make_data(rng, n, N, bound, scale_spread=0.0, collinear=0.0, edge_every=0):
     return theta, Phi, Phi @ theta + v
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(n=st.integers(1, 10), seed=st.integers(0, 2**31 - 1), spread=st.sampled_from([0.0, 1.0, 3.0]),
        collinear=st.sampled_from([0.0, 1e-3, 1e-7]), method=st.sampled_from(METHODS),
        edge=st.sampled_from([0, 7]))
@@ -101,10 +101,18 @@ def test_vector_measurement_equals_sequential_strips_and_batch():
 
 
 def test_update_accepts_lists_and_ints_without_extra_specialisations():
+    compiled = hasattr(kernels.ellipsoid_update, "signatures")  # False with NUMBA_DISABLE_JIT=1
     est = EllipsoidEstimator.from_box([-1, -1], [1, 1])
+    est.update(np.array([1.0, 0.0]), 0.0, 1.0)  # compiles the one specialisation
+    before = (len(kernels.ellipsoid_update.signatures), len(kernels.ellipsoid_update_rows.signatures)) \
+        if compiled else None
     assert est.update([1, 0], 0, 1) in (Status.UPDATED, Status.NO_INFORMATION)
     assert est.update(np.array([0.5, 0.5], dtype=np.float32), np.float32(0.1), 0.5) in tuple(Status)
-    assert len(kernels.ellipsoid_update.signatures) == 1
+    est.update(np.array([[1, 2], [3, 4]], dtype=np.int64), [0, 1], 5)
+    est.update_batch(np.asfortranarray(np.ones((3, 2))), np.zeros(3, dtype=np.float32), [1, 2, 3])
+    if compiled:
+        after = (len(kernels.ellipsoid_update.signatures), len(kernels.ellipsoid_update_rows.signatures))
+        assert after == before
 
 
 @pytest.mark.parametrize("shape_kind", ["1d", "2d", "batch"])
