@@ -95,7 +95,9 @@ class EllipsoidEstimator:
     * ``"dasgupta-huang"`` (Dasgupta and Huang, 1987): the weight minimises the
       bound :math:`\sigma^2` of the scaled parametrisation
       :math:`(\theta-c)^T P_{DH}^{-1}(\theta-c) \le \sigma^2`, with the
-      weight capped at ``config.DASGUPTA_HUANG_MAX_WEIGHT``.
+      weight capped at ``config.DASGUPTA_HUANG_MAX_WEIGHT``; a step that would
+      increase the volume or the trace is skipped (safeguard against the
+      rule's stretching of unexcited directions).
 
     With ``tighten=True`` (default) the strip is first clipped to the
     ellipsoid's own extent along :math:`\varphi`; the min-volume update is then
