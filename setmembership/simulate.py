@@ -611,6 +611,11 @@ def _run_kernel(k, n_samples, ts, n_sub, tau, x,
                 fl = 0.0
                 empty_now = False
                 for i in range(2):
+                    if istate[5] == 1:
+                        # frozen after an empty set: no data to the estimator until the
+                        # next reset (as on the Python path), so events count alike
+                        ST[k, i] = -1
+                        continue
                     st = kernels.ellipsoid_update(ell_c, ell_P, ell_aux, phi[i], y[i], dbar[i],
                                                   ell_method, ell_tighten, ell_infl, ell_work)
                     if st == kernels.INCONSISTENT:

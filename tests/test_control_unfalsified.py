@@ -117,9 +117,12 @@ def test_lagging_actuator_applied_torque_lp_stable():
 def test_commanded_torque_reports_empty_set_and_does_not_diverge(hz):
     res = simulate(paper_scenario(actuator_hz=hz, torque_data="commanded"), ellipsoid_controller())
     assert res.stable, res.message
-    assert res.inconsistent_times.size > 100
+    # an empty set in every 0.5 s interval; after it the estimator gets no data
+    # until the next reset (status -1), on the compiled path as on the Python one
+    assert res.inconsistent_times.size >= 10
     assert "empty" in res.message
-    assert (res.status == Status.INCONSISTENT).sum() > 100
+    assert (res.status == Status.INCONSISTENT).sum() >= 10
+    assert (res.status == -1).sum() > 1000
     assert np.abs(res.q).max() < 20.0 and np.isfinite(res.u_commanded).all()
     # the fallback parameter is physical (the smallest-inertia point of the prior)
     assert TwoLinkArm.is_physical(res.theta[-1])
