@@ -125,3 +125,21 @@ def test_polytope_prior_and_bad_input():
         ValidatedEstimator(np.eye(2))
     with pytest.raises(ValueError, match="on_inconsistent"):
         ValidatedEstimator(Box([0, 0], [1, 1]), on_inconsistent="nope")
+
+
+def test_every_estimator_pickles_with_its_state():
+    """Estimators travel to worker processes (compare's executors) intact."""
+    import pickle
+
+    from setmembership import EllipsoidEstimator, PolytopeEstimator
+
+    theta, Phi, y = data(6, n=3, N=40)
+    box = Box(-10 * np.ones(3), 10 * np.ones(3))
+    for est in (EllipsoidEstimator.from_box(box.lower, box.upper), PolytopeEstimator(box),
+                ValidatedEstimator(box)):
+        est.update_batch(Phi[:20], y[:20], 0.2)
+        clone = pickle.loads(pickle.dumps(est))
+        assert np.array_equal(clone.center, est.center)
+        a = est.update_batch(Phi[20:], y[20:], 0.2)
+        b = clone.update_batch(Phi[20:], y[20:], 0.2)
+        assert np.array_equal(a, b) and np.array_equal(clone.center, est.center)
