@@ -265,3 +265,20 @@ def test_million_strips_in_a_user_jitted_loop(n, edges):
     np.linalg.cholesky(shape)            # still positive definite
     assert np.array_equal(shape, shape.T)
     assert np.linalg.norm(center - theta) < 0.1 * np.linalg.norm(theta)
+
+
+def test_tighten_strip_and_strip_contains_match_numpy():
+    rng = np.random.default_rng(12)
+    for _ in range(200):
+        G = rng.uniform(0.1, 10.0)
+        gamma = rng.uniform(0.01, 3.0)
+        eps = rng.uniform(-1.0, 1.0) * (math.sqrt(G) + gamma) * 1.1
+        mid, half, empty = K.tighten_strip(eps, gamma, math.sqrt(G))
+        assert empty == (abs(eps) > gamma + math.sqrt(G))
+        if not empty:
+            ref_mid, ref_half = tighten(eps, gamma, G)
+            assert abs(mid - ref_mid) <= 1e-12 * (1 + abs(ref_mid))
+            assert abs(half - max(ref_half, 1e-9 * math.sqrt(G))) <= 1e-12 * (1 + ref_half)
+        phi, theta = rng.normal(size=3), rng.normal(size=3)
+        y = phi @ theta + rng.uniform(-2, 2)
+        assert K.strip_contains(phi, y, gamma, theta, 0.0) == (abs(y - phi @ theta) <= gamma)
