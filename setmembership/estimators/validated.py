@@ -108,6 +108,8 @@ class ValidatedEstimator:
         self._prior_upper = np.asarray(upper, dtype=float).copy()
         self.ellipsoid = EllipsoidEstimator.from_box(lower, upper, method=method, tighten=tighten,
                                                      on_inconsistent="status")
+        n = self.ellipsoid.n_params
+        self._backup = (np.empty(n), np.empty((n, n)), np.empty(1), [0, 0, 0, 0])
         self.prune_every = None if prune_every is None else int(prune_every)
         self.n_validations = 0
         self.n_fallbacks = 0
@@ -172,6 +174,7 @@ class ValidatedEstimator:
         new = object.__new__(type(self))
         new.__dict__.update(self.__dict__)
         new.ellipsoid = self.ellipsoid.copy()
+        new._backup = tuple(b.copy() for b in self._backup)
         new.polytope = self.polytope.copy()
         new.last_solve = dict(self.last_solve)
         new._center = None if self._center is None else self._center.copy()
@@ -254,7 +257,7 @@ class ValidatedEstimator:
 
     # ---------------------------------------------------------------- private
     def _update(self, phi, y, bound, batch):
-        ell_before = self.ellipsoid.copy()
+        self._save_ellipsoid()
         if batch:
             st_e = self.ellipsoid.update_batch(phi, y, bound)  # validates; ValueError leaves it unchanged
         else:
@@ -264,24 +267,39 @@ class ValidatedEstimator:
             try:
                 st_p = (self.polytope.update_batch(phi, y, bound) if batch
                         else np.atleast_1d(np.asarray(self.polytope.update(phi, y, bound), dtype=np.int8)))
-            except InconsistentDataError as err:  # the exact part rolled itself back
-                self.ellipsoid = ell_before
+            except InconsistentDataError:  # the exact part rolled itself back
+                self._restore_ellipsoid()
                 if self._policy == "raise":
                     raise
                 return self._slow_path(phi, y, bound)
             except Exception:
-                self.ellipsoid = ell_before
+                self._restore_ellipsoid()
                 raise
             st = np.where((st_e == Status.UPDATED) | (st_p == Status.UPDATED), Status.UPDATED,
                           Status.NO_INFORMATION).astype(np.int8)
             self._after_update(st)
             return st
-        self.ellipsoid = ell_before
+        self._restore_ellipsoid()
         if self._policy == "raise":
             row = int(np.flatnonzero(st_e == Status.INCONSISTENT)[0])
             Phi, Y, B = self._rows(phi, y, bound)
             self.ellipsoid._raise_inconsistent(Phi[row], Y[row], B[row], row)
         return self._slow_path(phi, y, bound)
+
+    def _save_ellipsoid(self):
+        """Back up the ellipsoid's state into preallocated arrays (no allocation per sample)."""
+        e = self.ellipsoid
+        np.copyto(self._backup[0], e.center)
+        np.copyto(self._backup[1], e.shape)
+        np.copyto(self._backup[2], e._aux)
+        self._backup[3][:] = e._counts
+
+    def _restore_ellipsoid(self):
+        e = self.ellipsoid
+        np.copyto(e.center, self._backup[0])
+        np.copyto(e.shape, self._backup[1])
+        np.copyto(e._aux, self._backup[2])
+        e._counts[:] = self._backup[3]
 
     def _rows(self, phi, y, bound):
         Phi = np.ascontiguousarray(np.atleast_2d(np.asarray(phi, dtype=float)))
@@ -306,14 +324,14 @@ class ValidatedEstimator:
 
     def _one_row(self, phi, y, b):
         """Both parts on one strip; on inconsistency neither part changes."""
-        ell_before = self.ellipsoid.copy()
+        self._save_ellipsoid()
         st_e = self.ellipsoid.update(phi, y, b)
         if st_e == Status.INCONSISTENT:
             return Status.INCONSISTENT
         try:
             st_p = self.polytope.update(phi, y, b)
         except InconsistentDataError:
-            self.ellipsoid = ell_before
+            self._restore_ellipsoid()
             return Status.INCONSISTENT
         return Status.UPDATED if Status.UPDATED in (st_e, st_p) else Status.NO_INFORMATION
 
