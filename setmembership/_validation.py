@@ -16,6 +16,8 @@ __all__ = [
     "as_matrix",
     "as_positive",
     "as_spd_matrix",
+    "as_kernel_vector",
+    "as_nonnegative_scalar",
     "first_bad_row",
 ]
 
@@ -71,6 +73,24 @@ def as_matrix(x, name, shape=None):
             if want is not None and arr.shape[axis] != want:
                 raise ValueError(f"{name} must have shape {tuple('any' if s is None else s for s in shape)}, got {arr.shape}")
     return arr
+
+
+def as_kernel_vector(x, name, n=None):
+    """A finite 1-D float64 array that a numba kernel can take as its one specialisation.
+
+    Like :func:`as_vector`, but a read-only array (e.g. a preset) is copied:
+    numba compiles a separate specialisation for read-only arrays.
+    """
+    arr = as_vector(x, name, n)
+    return arr if arr.flags.writeable else arr.copy()
+
+
+def as_nonnegative_scalar(x, name):
+    """A finite Python float ``>= 0``, or ``ValueError`` naming the argument."""
+    v = float(as_float_array(x, name, ndim=0))
+    if v < 0.0:
+        raise ValueError(f"{name} must be >= 0, got {v}")
+    return v
 
 
 def as_positive(x, name, ndim=None):

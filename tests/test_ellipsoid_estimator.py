@@ -70,7 +70,6 @@ def test_truth_inside_both_sets_and_nesting(n):
     ell = est.ellipsoid()
     dirs = rng.normal(size=(40, n))
     dirs = np.vstack([dirs, np.eye(n), -np.eye(n)])
-    P = poly.polytope() if hasattr(poly, "polytope") else None
     from setmembership import Polytope
     exact = Polytope(poly.A, poly.b)
     for d in dirs:

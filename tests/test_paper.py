@@ -3,7 +3,6 @@
 import copy
 import json
 
-import pytest
 
 from setmembership import paper
 

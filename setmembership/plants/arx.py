@@ -26,7 +26,7 @@ import numbers
 import numba
 import numpy as np
 
-from .._validation import as_float_array, as_vector
+from .._validation import as_float_array, as_kernel_vector, as_vector
 from .base import OK
 
 __all__ = [
@@ -253,9 +253,7 @@ class ARXModel:
         -------
         y : ndarray, shape (N,)
         """
-        th = as_vector(theta, "theta", self.n_params)
-        if not th.flags.writeable:
-            th = th.copy()
+        th = as_kernel_vector(theta, "theta", self.n_params)
         u = as_vector(u, "u")
         v = np.zeros(u.shape[0]) if noise is None else as_vector(noise, "noise", u.shape[0])
         out = np.empty(u.shape[0])

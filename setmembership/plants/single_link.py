@@ -20,7 +20,7 @@ import numba
 import numpy as np
 
 from .. import config
-from .._validation import as_float_array, as_matrix, as_vector
+from .._validation import as_float_array, as_kernel_vector, as_matrix, as_nonnegative_scalar, as_vector
 from .base import OK, SINGULAR_INERTIA
 
 __all__ = [
@@ -102,20 +102,10 @@ def single_link_regressor_stack_into(q, qd, qdd, out):
     return OK
 
 
-def _theta(x, name="theta"):
-    arr = as_vector(x, name, 4)
-    return arr if arr.flags.writeable else arr.copy()
-
 
 def _state(x, name):
     return as_vector(x, name, 1)
 
-
-def _nonneg(x, name):
-    v = float(as_float_array(x, name, ndim=0))
-    if v < 0.0:
-        raise ValueError(f"{name} must be >= 0, got {v}")
-    return v
 
 
 class SingleLink:
@@ -166,12 +156,12 @@ class SingleLink:
         -------
         theta : ndarray, shape (4,)
         """
-        m = _nonneg(mass, "mass")
-        l = _nonneg(com_distance, "com_distance")
-        ic = _nonneg(inertia_com, "inertia_com")
-        b = _nonneg(viscous, "viscous")
-        fc = _nonneg(coulomb, "coulomb")
-        g = _nonneg(g, "g")
+        m = as_nonnegative_scalar(mass, "mass")
+        l = as_nonnegative_scalar(com_distance, "com_distance")
+        ic = as_nonnegative_scalar(inertia_com, "inertia_com")
+        b = as_nonnegative_scalar(viscous, "viscous")
+        fc = as_nonnegative_scalar(coulomb, "coulomb")
+        g = as_nonnegative_scalar(g, "g")
         return np.array([ic + m * l * l, b, fc, m * g * l])
 
     def regressor(self, q, qd, qdd):
@@ -183,7 +173,7 @@ class SingleLink:
 
     def inverse_dynamics(self, theta, q, qd, qdd):
         """Torque ``u = J qdd + b qd + fc sign(qd) + mgl sin q``, shape (1,), for parameter ``theta``."""
-        th = _theta(theta)
+        th = as_kernel_vector(theta, "theta", 4)
         return self.regressor(q, qd, qdd) @ th
 
     def forward_dynamics(self, theta, q, qd, tau):
@@ -194,7 +184,7 @@ class SingleLink:
         ValueError
             Bad input, or ``J = theta[0] <= 0``.
         """
-        th, q, qd, tau = _theta(theta), _state(q, "q"), _state(qd, "qd"), _state(tau, "tau")
+        th, q, qd, tau = as_kernel_vector(theta, "theta", 4), _state(q, "q"), _state(qd, "qd"), _state(tau, "tau")
         out = np.empty(1)
         if single_link_forward_dynamics_into(th, q, qd, tau, out) != OK:
             raise ValueError(f"theta[0] (the inertia J) must be > 0, got {th[0]}")

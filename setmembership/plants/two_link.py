@@ -28,7 +28,7 @@ import numba
 import numpy as np
 
 from .. import config
-from .._validation import as_float_array, as_matrix, as_vector
+from .._validation import as_float_array, as_kernel_vector, as_matrix, as_nonnegative_scalar, as_vector
 from .base import OK, SINGULAR_INERTIA
 
 __all__ = [
@@ -242,12 +242,6 @@ def regressor_stack_into(q, qd, qdd, out):
 # ---------------------------------------------------------------------------
 
 
-def _nonneg(x, name):
-    v = float(as_float_array(x, name, ndim=0))
-    if v < 0.0:
-        raise ValueError(f"{name} must be >= 0, got {v}")
-    return v
-
 
 def theta_from_physical(me, Ie, *, m1=1.0, l1=1.0, I1=0.12, lc1=0.5, lce=0.6, delta_e=math.pi / 6):
     """Lumped parameters ``theta`` of the arm from its physical description (SPEC §2).
@@ -284,24 +278,19 @@ def theta_from_physical(me, Ie, *, m1=1.0, l1=1.0, I1=0.12, lc1=0.5, lce=0.6, de
     ValueError
         A mass, inertia or length is negative or not finite (the message names it).
     """
-    me = _nonneg(me, "me")
-    Ie = _nonneg(Ie, "Ie")
-    m1 = _nonneg(m1, "m1")
-    l1 = _nonneg(l1, "l1")
-    I1 = _nonneg(I1, "I1")
-    lc1 = _nonneg(lc1, "lc1")
-    lce = _nonneg(lce, "lce")
+    me = as_nonnegative_scalar(me, "me")
+    Ie = as_nonnegative_scalar(Ie, "Ie")
+    m1 = as_nonnegative_scalar(m1, "m1")
+    l1 = as_nonnegative_scalar(l1, "l1")
+    I1 = as_nonnegative_scalar(I1, "I1")
+    lc1 = as_nonnegative_scalar(lc1, "lc1")
+    lce = as_nonnegative_scalar(lce, "lce")
     delta_e = float(as_float_array(delta_e, "delta_e", ndim=0))
     th2 = Ie + me * lce**2
     th1 = I1 + m1 * lc1**2 + th2 + me * l1**2
     r = me * l1 * lce
     return np.array([th1, th2, r * math.cos(delta_e), r * math.sin(delta_e)])
 
-
-def _theta(x, name="theta"):
-    arr = as_vector(x, name, 4)
-    # read-only inputs (e.g. the presets) would compile a second numba specialisation
-    return arr if arr.flags.writeable else arr.copy()
 
 
 def _state(x, name):
@@ -346,14 +335,14 @@ class TwoLinkArm:
 
     def inertia(self, theta, q):
         """Inertia matrix ``H(theta, q)``, shape (2, 2)."""
-        th, q = _theta(theta), _state(q, "q")
+        th, q = as_kernel_vector(theta, "theta", 4), _state(q, "q")
         out = np.empty((2, 2))
         inertia_into(th, q, out)
         return out
 
     def coriolis(self, theta, q, qd):
         """Coriolis/centrifugal matrix ``C(theta, q, qd)``, shape (2, 2)."""
-        th, q, qd = _theta(theta), _state(q, "q"), _state(qd, "qd")
+        th, q, qd = as_kernel_vector(theta, "theta", 4), _state(q, "q"), _state(qd, "qd")
         out = np.empty((2, 2))
         coriolis_into(th, q, qd, out)
         return out
@@ -375,7 +364,7 @@ class TwoLinkArm:
 
     def inverse_dynamics(self, theta, q, qd, qdd):
         """Torque ``tau = H qdd + C qd = Y(q, qd, qdd) theta``, shape (2,)."""
-        th = _theta(theta)
+        th = as_kernel_vector(theta, "theta", 4)
         return self.regressor(q, qd, qdd) @ th
 
     def forward_dynamics(self, theta, q, qd, tau):
@@ -387,7 +376,7 @@ class TwoLinkArm:
             Bad input, or ``theta`` gives an inertia matrix that is not positive
             definite at ``q``.
         """
-        th, q, qd, tau = _theta(theta), _state(q, "q"), _state(qd, "qd"), _state(tau, "tau")
+        th, q, qd, tau = as_kernel_vector(theta, "theta", 4), _state(q, "q"), _state(qd, "qd"), _state(tau, "tau")
         out = np.empty(2)
         if forward_dynamics_into(th, q, qd, tau, out) != OK:
             raise ValueError(f"theta = {th.tolist()} gives an inertia matrix that is not positive definite at q = {q.tolist()}")
@@ -450,7 +439,7 @@ class TwoLinkArm:
         -------
         bool
         """
-        th = _theta(theta)
+        th = as_kernel_vector(theta, "theta", 4)
         return bool(th[1] > 0.0 and (th[0] - th[1]) * th[1] > th[2] ** 2 + th[3] ** 2)
 
     @staticmethod
