@@ -57,6 +57,7 @@ truncated to the samples actually simulated, and ``message`` says when and why.
 import math
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -405,6 +406,214 @@ class SimulationResult:
 
 
 # ---------------------------------------------------------------------------
+# kernel data: constant descriptions + preallocated buffers
+# ---------------------------------------------------------------------------
+#
+# The compiled loop works on a few bundles, built once per call of simulate() by
+# the small helpers below: constant descriptions of the experiment and of the
+# controller, and preallocated estimator, loop-state, record and event buffers.
+# They are named tuples of scalars and C-contiguous arrays (numba compiles one
+# specialisation; the arrays inside are modified in place).
+
+
+class _ScenarioConstants(NamedTuple):
+    """Constants of the experiment (from :class:`Scenario` and ``config``)."""
+
+    n_samples: int            # number of controller samples
+    ts: float                 # sampling period (s)
+    n_sub: int                # RK4 steps per sample
+    tau: np.ndarray           # (2,) actuator time constants (0: ideal)
+    traj_amp: np.ndarray      # (2,) desired trajectory amplitude
+    traj_w: float             # desired trajectory angular frequency (rad/s)
+    dist_amp: np.ndarray      # (2,) disturbance amplitudes
+    dist_w: np.ndarray        # (2,) disturbance angular frequencies (rad/s)
+    switch_k: np.ndarray      # (S,) int64 samples of the load switches
+    thetas_true: np.ndarray   # (S + 1, 4) true parameter per segment
+    max_state: float          # blow-up threshold on |q|, |qd|, |u_a|
+    max_torque: float         # blow-up threshold on |u|
+
+
+class _ControllerSettings(NamedTuple):
+    """Settings of the controller in the loop (unused fields hold harmless defaults)."""
+
+    mode: int                     # _MODE_*
+    torque_code: int              # _TORQUE_CODE of scenario.torque_data
+    lam: float                    # computed-torque gain
+    dbar: np.ndarray              # (2,) disturbance bounds of the strips
+    fals_tol: float               # relative tolerance of the falsification test
+    always_switch: bool           # switching == "every-sample"
+    delay_k: int                  # computation delay (samples, >= 1)
+    auto_reset: bool              # restart the ellipsoid when its set becomes empty
+    recentre: bool                # ellipsoid restart: ball around theta instead of the prior
+    reset_k: np.ndarray           # (R,) int64 samples of the commanded estimator resets
+    clip_lo: np.ndarray           # (4,) prior box: centres are clipped to [clip_lo, clip_hi]
+    clip_hi: np.ndarray           # (4,)
+    fallback_theta: np.ndarray    # (4,) safe parameter after an empty set
+    sl_lam: np.ndarray            # Slotine-Li gains
+    sl_kd: np.ndarray
+    sl_gamma: np.ndarray
+
+
+class _EllipsoidState(NamedTuple):
+    """The in-kernel ellipsoid estimator: state (modified in place), prior and settings."""
+
+    c: np.ndarray         # (4,) centre (the estimator's own array)
+    P: np.ndarray         # (4, 4) shape (the estimator's own array)
+    aux: np.ndarray       # (1,) Dasgupta-Huang scale
+    work: np.ndarray      # kernels.workspace(4)
+    prior_c: np.ndarray   # (4,) centre after a reset
+    prior_P: np.ndarray   # (4, 4) shape after a reset
+    method: int           # kernels.METHOD_CODES
+    tighten: bool
+    inflation: float
+
+
+class _LoopState(NamedTuple):
+    """Loop state shared by the kernel and the Python driver (modified in place).
+
+    ``istate`` (int64): [0] index of the current true parameter, [1] index of
+    the next commanded reset, [2] pending flag, [3] sample at which the pending
+    centre enters, [4] flops accumulated since the last centre (rounded),
+    [5] frozen flag (switching suspended after an empty set, until a reset).
+    """
+
+    x: np.ndarray           # (6,) plant state [q, qd, u_a]
+    theta: np.ndarray       # (4,) parameter in the loop
+    pend_theta: np.ndarray  # (4,) pending parameter (enters at istate[3])
+    istate: np.ndarray      # (6,) int64, see above
+
+
+class _Records(NamedTuple):
+    """Recorded time series, one row per sample (names as in :class:`SimulationResult`)."""
+
+    t: np.ndarray             # (N,)
+    q: np.ndarray             # (N, 2)
+    qd: np.ndarray            # (N, 2)
+    qdd: np.ndarray           # (N, 2)
+    q_des: np.ndarray         # (N, 2)
+    u_commanded: np.ndarray   # (N, 2)
+    u_applied: np.ndarray     # (N, 2)
+    disturbance: np.ndarray   # (N, 2)
+    torque_data: np.ndarray   # (N, 2)
+    theta: np.ndarray         # (N, 4)
+    theta_true: np.ndarray    # (N, 4)
+    status: np.ndarray        # (N, 2) int8, -1 until the estimator saw the strip
+    phi: np.ndarray           # (N, 2, 4) regressors
+    falsified: np.ndarray     # (N,) bool
+    flops: np.ndarray         # (N,) NaN unless counted
+
+
+class _EventBuffers(NamedTuple):
+    """Events recorded by the kernel in ellipsoid mode (``counts`` entries are valid).
+
+    ``counts`` (int64): [0] falsification events, [1] inconsistency events,
+    [2] reset events.
+    """
+
+    fals_k: np.ndarray       # (N + 1,) int64 samples of the falsifications
+    fals_flops: np.ndarray   # (N + 1,) int64 flops since the previous centre
+    incons_k: np.ndarray     # (N + 1,) int64 samples with an empty set
+    reset_k: np.ndarray      # (N + 1,) int64 samples of the commanded resets
+    counts: np.ndarray       # (4,) int64
+
+
+def _scenario_constants(scenario):
+    """The :class:`_ScenarioConstants` of ``scenario``."""
+    return _ScenarioConstants(
+        n_samples=scenario.n_samples, ts=scenario.sample_time, n_sub=scenario.substeps,
+        tau=scenario.actuator_tau, traj_amp=scenario.trajectory_amplitude,
+        traj_w=2.0 * math.pi * scenario.trajectory_frequency, dist_amp=scenario.disturbance_amplitude,
+        dist_w=2.0 * math.pi * scenario.disturbance_frequency, switch_k=scenario.switch_samples(),
+        thetas_true=np.ascontiguousarray(scenario.thetas),
+        max_state=config.SIM_MAX_STATE, max_torque=config.SIM_MAX_TORQUE)
+
+
+def _ellipsoid_state(est=None):
+    """The in-kernel view of the ellipsoid estimator ``est`` (shares its ``center``,
+    ``shape`` and scale arrays); ``None``: inert placeholders for the other modes."""
+    if est is None:
+        dummy4 = np.zeros(4)
+        dummy44 = np.eye(4)
+        return _EllipsoidState(c=dummy4.copy(), P=dummy44.copy(), aux=np.ones(1), work=kernels.workspace(4),
+                               prior_c=dummy4, prior_P=dummy44, method=0, tighten=True, inflation=0.0)
+    prior = est.copy()
+    prior.reset()
+    return _EllipsoidState(c=est.center, P=est.shape, aux=est._aux, work=kernels.workspace(4),
+                           prior_c=prior.center.copy(), prior_P=prior.shape.copy(),
+                           method=kernels.METHOD_CODES[est.method], tighten=bool(est.tighten),
+                           inflation=float(est.inflation))
+
+
+def _controller_setup(controller, scenario):
+    """Restart ``controller`` and describe it to the kernel.
+
+    Returns ``(unf, theta, ctrl, ell)``: the unfalsified controller (or ``None``),
+    the parameter array in the loop (Slotine-Li: the controller's own
+    :math:`\\hat\\theta`, updated in place), the :class:`_ControllerSettings`
+    and the :class:`_EllipsoidState`.
+    """
+    settings = dict(mode=_MODE_FIXED, torque_code=_TORQUE_CODE[scenario.torque_data], lam=20.0,
+                    dbar=np.ones(2), fals_tol=0.0, always_switch=False, delay_k=1, auto_reset=False,
+                    recentre=False, reset_k=np.zeros(0, dtype=np.int64), clip_lo=np.full(4, -np.inf),
+                    clip_hi=np.full(4, np.inf), fallback_theta=np.zeros(4))
+    sl_ones2 = np.ones(2)
+    settings.update(sl_lam=sl_ones2, sl_kd=sl_ones2, sl_gamma=np.ones(4))
+    unf = None
+    est = None
+    if isinstance(controller, UnfalsifiedController):
+        unf = controller
+        unf.restart()
+        theta = unf.theta0.copy()
+        N = scenario.n_samples
+        switch_k = scenario.switch_samples()
+        settings.update(lam=unf.lam, dbar=unf.dbar, fals_tol=unf.falsification_tol,
+                        delay_k=max(1, int(math.ceil(unf.delay / scenario.sample_time - 1e-9))),
+                        always_switch=unf.switching == "every-sample", auto_reset=unf.auto_reset,
+                        clip_lo=unf.prior_lower, clip_hi=unf.prior_upper, fallback_theta=unf.fallback_theta())
+        if scenario.reset_on_switch:
+            settings["reset_k"] = np.ascontiguousarray(switch_k[(switch_k > 0) & (switch_k < N)])
+        if unf.kind == "ellipsoid":
+            est = unf.estimator
+            settings.update(mode=_MODE_ELLIPSOID, recentre=unf.ellipsoid_reset == "recentre")
+        else:
+            settings["mode"] = _MODE_EXTERNAL
+    elif isinstance(controller, SlotineLiController):
+        controller.reset()
+        theta = controller.theta  # updated in place by the kernel
+        settings.update(mode=_MODE_SLOTINE_LI, sl_lam=controller.lam, sl_kd=controller.kd,
+                        sl_gamma=controller.gamma)
+    elif isinstance(controller, ComputedTorqueController):
+        theta = controller.theta.copy()
+        settings["lam"] = controller.lam
+    else:
+        raise ValueError("controller must be an UnfalsifiedController, SlotineLiController or "
+                         f"ComputedTorqueController, got {type(controller).__name__}")
+    return unf, theta, _ControllerSettings(**settings), _ellipsoid_state(est)
+
+
+def _loop_state(scenario, theta):
+    """Initial :class:`_LoopState`: plant at ``(q0, qd0)``, actuators at rest, ``theta`` in the loop."""
+    return _LoopState(x=np.concatenate([scenario.q0, scenario.qd0, np.zeros(2)]), theta=theta,
+                      pend_theta=np.zeros(4), istate=np.zeros(6, dtype=np.int64))
+
+
+def _record_buffers(n):
+    """Empty :class:`_Records` for ``n`` samples."""
+    return _Records(t=np.zeros(n), q=np.zeros((n, 2)), qd=np.zeros((n, 2)), qdd=np.zeros((n, 2)),
+                    q_des=np.zeros((n, 2)), u_commanded=np.zeros((n, 2)), u_applied=np.zeros((n, 2)),
+                    disturbance=np.zeros((n, 2)), torque_data=np.zeros((n, 2)), theta=np.zeros((n, 4)),
+                    theta_true=np.zeros((n, 4)), status=np.full((n, 2), -1, dtype=np.int8),
+                    phi=np.zeros((n, 2, 4)), falsified=np.zeros(n, dtype=np.bool_), flops=np.full(n, np.nan))
+
+
+def _event_buffers(n):
+    """Empty :class:`_EventBuffers` for ``n`` samples."""
+    return _EventBuffers(fals_k=np.zeros(n + 1, dtype=np.int64), fals_flops=np.zeros(n + 1, dtype=np.int64),
+                         incons_k=np.zeros(n + 1, dtype=np.int64), reset_k=np.zeros(n + 1, dtype=np.int64),
+                         counts=np.zeros(4, dtype=np.int64))
+
+
+# ---------------------------------------------------------------------------
 # the compiled loop
 # ---------------------------------------------------------------------------
 
@@ -466,9 +675,10 @@ def _rk4_interval(theta_true, tau, x, uk, t0, ts, n_sub, dist_amp, dist_w, rk, v
 
 
 @numba.njit(cache=True)
-def _restart_ellipsoid(ell_c, ell_P, ell_aux, ell_prior_c, ell_prior_P, recentre, theta, lo, hi):
-    """Reset the ellipsoid: to its prior, or (``recentre``) to the smallest ball
-    centred at ``theta`` that contains the box ``[lo, hi]``."""
+def _restart_ellipsoid(ell, recentre, theta, lo, hi):
+    """Reset the ellipsoid ``ell``: to its prior, or (``recentre``) to the smallest
+    ball centred at ``theta`` that contains the box ``[lo, hi]``."""
+    ell_c, ell_P = ell.c, ell.P
     if recentre:
         r2 = 0.0
         for j in range(4):
@@ -482,34 +692,56 @@ def _restart_ellipsoid(ell_c, ell_P, ell_aux, ell_prior_c, ell_prior_P, recentre
                 ell_P[i, j] = r2 if i == j else 0.0
     else:
         for i in range(4):
-            ell_c[i] = ell_prior_c[i]
+            ell_c[i] = ell.prior_c[i]
             for j in range(4):
-                ell_P[i, j] = ell_prior_P[i, j]
-    ell_aux[0] = 1.0
+                ell_P[i, j] = ell.prior_P[i, j]
+    ell.aux[0] = 1.0
 
 
 @numba.njit(cache=True)
-def _run_kernel(k, n_samples, ts, n_sub, tau, x,
-                traj_amp, traj_w, dist_amp, dist_w,
-                switch_k, thetas_true, istate,
-                reset_k, mode, torque_code, lam, dbar, fals_tol, always_switch, delay_k,
-                theta, pend_theta,
-                ell_c, ell_P, ell_aux, ell_method, ell_tighten, ell_infl, ell_prior_c, ell_prior_P,
-                auto_reset, recentre, ell_work, clip_lo, clip_hi, fallback_theta,
-                sl_lam, sl_kd, sl_gamma,
-                max_state, max_torque,
-                T, Q, QD, QDD, QDES, UCMD, UAPP, DIST, YD, TH, THTRUE, ST, PHI, FALS, FLOPS,
-                ev_fals_k, ev_fals_flops, ev_incons_k, ev_reset_k, counts):
+def _run_kernel(k, sc, ctrl, ell, state, rec, ev):
     """Advance the closed loop from sample k until an event needs Python.
 
-    ``istate`` (int64): [0] index of the current true parameter, [1] index of
-    the next commanded reset, [2] pending flag, [3] sample at which the pending
-    centre enters, [4] flops accumulated since the last centre (rounded),
-    [5] frozen flag (switching suspended after an empty set, until a reset).
-    ``counts`` (int64): [0] falsification events, [1] inconsistency events,
-    [2] reset events recorded in the ``ev_*`` arrays (ellipsoid mode).
-    Returns ``(next_k, event)``.
+    Parameters
+    ----------
+    k : int
+        First sample to simulate.
+    sc : _ScenarioConstants
+    ctrl : _ControllerSettings
+    ell : _EllipsoidState
+        Updated in place (ellipsoid mode only).
+    state : _LoopState
+        Plant state, parameter in the loop, pending parameter and ``istate``
+        (updated in place).
+    rec : _Records
+        Row ``j`` of every series is written at sample ``j``.
+    ev : _EventBuffers
+        Events of the ellipsoid mode (appended).
+
+    Returns
+    -------
+    (next_k, event)
     """
+    # Every field used in the loop is bound to a local once per call: passing the bundles
+    # to a per-sample helper costs reference counting on each call (the 5 s paper
+    # scenario measured about 1.4x slower), so the loop body works on plain locals.
+    n_samples, ts, n_sub, max_state, max_torque = sc.n_samples, sc.ts, sc.n_sub, sc.max_state, sc.max_torque
+    tau, traj_amp, traj_w, dist_amp, dist_w = sc.tau, sc.traj_amp, sc.traj_w, sc.dist_amp, sc.dist_w
+    switch_k, thetas_true = sc.switch_k, sc.thetas_true
+    mode, torque_code, lam, dbar, fals_tol = ctrl.mode, ctrl.torque_code, ctrl.lam, ctrl.dbar, ctrl.fals_tol
+    always_switch, delay_k, auto_reset, recentre = ctrl.always_switch, ctrl.delay_k, ctrl.auto_reset, ctrl.recentre
+    reset_k, clip_lo, clip_hi, fallback_theta = ctrl.reset_k, ctrl.clip_lo, ctrl.clip_hi, ctrl.fallback_theta
+    sl_lam, sl_kd, sl_gamma = ctrl.sl_lam, ctrl.sl_kd, ctrl.sl_gamma
+    ell_c, ell_P, ell_aux, ell_work = ell.c, ell.P, ell.aux, ell.work
+    ell_method, ell_tighten, ell_infl = ell.method, ell.tighten, ell.inflation
+    x, theta, pend_theta, istate = state.x, state.theta, state.pend_theta, state.istate
+    T, Q, QD, QDD, QDES = rec.t, rec.q, rec.qd, rec.qdd, rec.q_des
+    UCMD, UAPP, DIST, YD = rec.u_commanded, rec.u_applied, rec.disturbance, rec.torque_data
+    TH, THTRUE, ST, PHI, FALS, FLOPS = rec.theta, rec.theta_true, rec.status, rec.phi, rec.falsified, rec.flops
+    ev_fals_k, ev_fals_flops, ev_incons_k, ev_reset_k, counts = ev.fals_k, ev.fals_flops, ev.incons_k, \
+        ev.reset_k, ev.counts
+    # scratch, allocated once per call, never per sample (a workspace passed in from
+    # Python measured about 15 % slower on the Slotine-Li loop)
     q = np.empty(2)
     qd = np.empty(2)
     qdes = np.empty(2)
@@ -540,8 +772,7 @@ def _run_kernel(k, n_samples, ts, n_sub, tau, x,
             if mode == _MODE_EXTERNAL:
                 return k, _EV_RESET
             if mode == _MODE_ELLIPSOID:
-                _restart_ellipsoid(ell_c, ell_P, ell_aux, ell_prior_c, ell_prior_P, recentre, theta,
-                                   clip_lo, clip_hi)
+                _restart_ellipsoid(ell, recentre, theta, clip_lo, clip_hi)
                 ev_reset_k[counts[2]] = k
                 counts[2] += 1
                 istate[5] = 0
@@ -624,8 +855,7 @@ def _run_kernel(k, n_samples, ts, n_sub, tau, x,
                             ev_incons_k[counts[1]] = k
                             counts[1] += 1
                         if auto_reset:
-                            _restart_ellipsoid(ell_c, ell_P, ell_aux, ell_prior_c, ell_prior_P, recentre,
-                                               theta, clip_lo, clip_hi)
+                            _restart_ellipsoid(ell, recentre, theta, clip_lo, clip_hi)
                             st2 = kernels.ellipsoid_update(ell_c, ell_P, ell_aux, phi[i], y[i], dbar[i],
                                                            ell_method, ell_tighten, ell_infl, ell_work)
                             st = kernels.RESET if st2 != kernels.INCONSISTENT else kernels.INCONSISTENT
@@ -711,106 +941,19 @@ def simulate(scenario, controller, progress=None):
     t_wall = time.perf_counter()
     N = scenario.n_samples
     ts = scenario.sample_time
-    arr2 = lambda: np.zeros((N, 2))  # noqa: E731
-    T = np.zeros(N)
-    Q, QD, QDD, QDES, UCMD, UAPP, DIST, YD = (arr2() for _ in range(8))
-    TH = np.zeros((N, 4))
-    THTRUE = np.zeros((N, 4))
-    ST = np.full((N, 2), -1, dtype=np.int8)
-    PHI = np.zeros((N, 2, 4))
-    FALS = np.zeros(N, dtype=np.bool_)
-    FLOPS = np.full(N, np.nan)
-    ev_fals_k = np.zeros(N + 1, dtype=np.int64)
-    ev_fals_flops = np.zeros(N + 1, dtype=np.int64)
-    ev_incons_k = np.zeros(N + 1, dtype=np.int64)
-    ev_reset_k = np.zeros(N + 1, dtype=np.int64)
-    counts = np.zeros(4, dtype=np.int64)
-    x = np.concatenate([scenario.q0, scenario.qd0, np.zeros(2)])
-    istate = np.zeros(6, dtype=np.int64)
-    switch_k = scenario.switch_samples()
-    thetas_true = np.ascontiguousarray(scenario.thetas)
-    traj_w = 2.0 * math.pi * scenario.trajectory_frequency
-    dist_w = 2.0 * math.pi * scenario.disturbance_frequency
-    torque_code = _TORQUE_CODE[scenario.torque_data]
-
-    # controller set-up
-    dummy4 = np.zeros(4)
-    dummy44 = np.eye(4)
-    ell_c, ell_P, ell_aux = dummy4.copy(), dummy44.copy(), np.ones(1)
-    ell_prior_c, ell_prior_P = dummy4, dummy44
-    ell_method, ell_tighten, ell_infl = 0, True, 0.0
-    ell_work = kernels.workspace(4)
-    sl_lam = sl_kd = np.ones(2)
-    sl_gamma = np.ones(4)
-    lam = 20.0
-    dbar = np.ones(2)
-    delay_k = 1
-    always_switch = False
-    auto_reset = False
-    recentre = False
-    fallback_theta = np.zeros(4)
-    clip_lo = np.full(4, -np.inf)
-    clip_hi = np.full(4, np.inf)
-    reset_k = np.zeros(0, dtype=np.int64)
-    fals_tol = 0.0
-    unf = None
-    if isinstance(controller, UnfalsifiedController):
-        unf = controller
-        unf.restart()
-        theta = unf.theta0.copy()
-        lam, dbar = unf.lam, unf.dbar
-        fals_tol = unf.falsification_tol
-        delay_k = max(1, int(math.ceil(unf.delay / ts - 1e-9)))
-        always_switch = unf.switching == "every-sample"
-        auto_reset = unf.auto_reset
-        clip_lo, clip_hi = unf.prior_lower, unf.prior_upper
-        fallback_theta = unf.fallback_theta()
-        if scenario.reset_on_switch:
-            reset_k = np.ascontiguousarray(switch_k[(switch_k > 0) & (switch_k < N)])
-        if unf.kind == "ellipsoid":
-            est = unf.estimator
-            mode = _MODE_ELLIPSOID
-            ell_c, ell_P, ell_aux = est.center, est.shape, est._aux
-            prior = est.copy()
-            prior.reset()
-            ell_prior_c = prior.center.copy()
-            ell_prior_P = prior.shape.copy()
-            ell_method = kernels.METHOD_CODES[est.method]
-            ell_tighten, ell_infl = bool(est.tighten), float(est.inflation)
-            recentre = unf.ellipsoid_reset == "recentre"
-        else:
-            mode = _MODE_EXTERNAL
-    elif isinstance(controller, SlotineLiController):
-        controller.reset()
-        mode = _MODE_SLOTINE_LI
-        theta = controller.theta  # updated in place by the kernel
-        sl_lam, sl_kd, sl_gamma = controller.lam, controller.kd, controller.gamma
-    elif isinstance(controller, ComputedTorqueController):
-        mode = _MODE_FIXED
-        theta = controller.theta.copy()
-        lam = controller.lam
-    else:
-        raise ValueError("controller must be an UnfalsifiedController, SlotineLiController or "
-                         f"ComputedTorqueController, got {type(controller).__name__}")
-    pend_theta = np.zeros(4)
-    max_state, max_torque = config.SIM_MAX_STATE, config.SIM_MAX_TORQUE
+    sc = _scenario_constants(scenario)
+    unf, theta, ctrl, ell = _controller_setup(controller, scenario)
+    state = _loop_state(scenario, theta)
+    rec = _record_buffers(N)
+    ev = _event_buffers(N)
+    istate, pend_theta = state.istate, state.pend_theta
+    mode = ctrl.mode
 
     k = 0
     fed = 0  # external mode: samples before this index have been fed to the estimator
     event = _EV_END
     while True:
-        k, event = _run_kernel(
-            k, N, ts, scenario.substeps, scenario.actuator_tau, x,
-            scenario.trajectory_amplitude, traj_w, scenario.disturbance_amplitude, dist_w,
-            switch_k, thetas_true, istate,
-            reset_k, mode, torque_code, lam, dbar, fals_tol, always_switch, delay_k,
-            theta, pend_theta,
-            ell_c, ell_P, ell_aux, ell_method, ell_tighten, ell_infl, ell_prior_c, ell_prior_P,
-            auto_reset, recentre, ell_work, clip_lo, clip_hi, fallback_theta,
-            sl_lam, sl_kd, sl_gamma,
-            max_state, max_torque,
-            T, Q, QD, QDD, QDES, UCMD, UAPP, DIST, YD, TH, THTRUE, ST, PHI, FALS, FLOPS,
-            ev_fals_k, ev_fals_flops, ev_incons_k, ev_reset_k, counts)
+        k, event = _run_kernel(k, sc, ctrl, ell, state, rec, ev)
         if progress is not None:
             progress(int(k), N)
         if event == _EV_FALSIFIED:
@@ -818,23 +961,23 @@ def simulate(scenario, controller, progress=None):
             tf0 = time.perf_counter()
             unf.theta = theta.copy()
             n_empty = len(unf.inconsistent_times)
-            st = unf.feed(PHI[fed:kf + 1].reshape(-1, 4), YD[fed:kf + 1].reshape(-1),
-                          np.repeat(T[fed:kf + 1], 2))
-            ST[fed:kf + 1] = st.reshape(-1, 2)
+            st = unf.feed(rec.phi[fed:kf + 1].reshape(-1, 4), rec.torque_data[fed:kf + 1].reshape(-1),
+                          np.repeat(rec.t[fed:kf + 1], 2))
+            rec.status[fed:kf + 1] = st.reshape(-1, 2)
             fed = kf + 1
             feed_wall = time.perf_counter() - tf0
             if len(unf.inconsistent_times) > n_empty:
                 # empty set: safe parameter from the next sample on, switching suspended
-                pend_theta[:] = unf.enter_fallback(T[kf])
+                pend_theta[:] = unf.enter_fallback(rec.t[kf])
                 istate[2] = 1
                 istate[3] = kf + 1
                 istate[5] = 1 if unf.frozen else 0
                 continue
-            centre = unf.compute_centre(T[kf], falsified=bool(FALS[kf]), feed_wall_s=feed_wall)
+            centre = unf.compute_centre(rec.t[kf], falsified=bool(rec.falsified[kf]), feed_wall_s=feed_wall)
             if centre is not None:
                 pend_theta[:] = centre
                 istate[2] = 1
-                istate[3] = kf + delay_k
+                istate[3] = kf + ctrl.delay_k
             continue
         if event == _EV_RESET:
             unf.theta = theta.copy()
@@ -851,25 +994,26 @@ def simulate(scenario, controller, progress=None):
     t_event = n_done * ts
     if event == _EV_BLOWUP_TORQUE:
         message = (f"blow-up at t = {t_event:.4f} s (sample {n_done}): commanded torque "
-                   f"exceeds {max_torque:g} or is not finite")
+                   f"exceeds {sc.max_torque:g} or is not finite")
     elif event == _EV_BLOWUP_STATE:
         message = (f"blow-up at t = {t_event:.4f} s (sample {n_done}): state "
-                   f"|q|, |qd| or actuator torque exceeds {max_state:g} or is not finite")
+                   f"|q|, |qd| or actuator torque exceeds {sc.max_state:g} or is not finite")
     elif event == _EV_SINGULAR:
         message = f"stopped at t = {t_event:.4f} s (sample {n_done}): true inertia not positive definite"
     else:
         message = "completed"
 
+    T, ST, FALS = rec.t, rec.status, rec.falsified
     if unf is not None:
         if mode == _MODE_ELLIPSOID:
-            nf, ni, nr = int(counts[0]), int(counts[1]), int(counts[2])
-            for kk, fl in zip(ev_fals_k[:nf], ev_fals_flops[:nf]):
+            nf, ni, nr = int(ev.counts[0]), int(ev.counts[1]), int(ev.counts[2])
+            for kk, fl in zip(ev.fals_k[:nf], ev.fals_flops[:nf]):
                 unf.falsification_times.append(float(T[kk]))
                 unf.centre_costs.append({"time": float(T[kk]), "wall_s": math.nan, "iterations": -1,
                                          "flops": float(fl), "method": "center", "ok": True,
                                          "feed_wall_s": math.nan})
-            unf.inconsistent_times.extend(float(T[kk]) for kk in ev_incons_k[:ni])
-            unf.reset_times.extend(float(kk * ts) for kk in ev_reset_k[:nr])
+            unf.inconsistent_times.extend(float(T[kk]) for kk in ev.incons_k[:ni])
+            unf.reset_times.extend(float(kk * ts) for kk in ev.reset_k[:nr])
             unf.theta = theta.copy()
             counts_attr = getattr(unf.estimator, "_counts", None)
             if isinstance(counts_attr, list) and len(counts_attr) >= 4:
@@ -881,7 +1025,7 @@ def simulate(scenario, controller, progress=None):
             if fed < n_rec and not istate[5]:
                 # hand the remaining data to the estimator (final state = all data since the last
                 # reset); skipped after an empty set: those data are contradictory (statuses -1)
-                st = unf.feed(PHI[fed:n_rec].reshape(-1, 4), YD[fed:n_rec].reshape(-1),
+                st = unf.feed(rec.phi[fed:n_rec].reshape(-1, 4), rec.torque_data[fed:n_rec].reshape(-1),
                               np.repeat(T[fed:n_rec], 2))
                 ST[fed:n_rec] = st.reshape(-1, 2)
         unf.n_falsified_samples = int(FALS[:n_rec].sum())
@@ -906,10 +1050,11 @@ def simulate(scenario, controller, progress=None):
 
     r = slice(0, n_rec)
     return SimulationResult(
-        t=T[r].copy(), q=Q[r].copy(), qd=QD[r].copy(), qdd=QDD[r].copy(), q_des=QDES[r].copy(),
-        error=QDES[r] - Q[r], u_commanded=UCMD[r].copy(), u_applied=UAPP[r].copy(),
-        disturbance=DIST[r].copy(), torque_data=YD[r].copy(), theta=TH[r].copy(),
-        theta_true=THTRUE[r].copy(), status=ST[r].copy(), falsified=FALS[r].copy(),
-        falsification_times=ftimes, centre_costs=centre_costs, estimator_flops=FLOPS[r].copy(),
-        inconsistent_times=incons, reset_times=resets, stable=bool(stable), message=message,
+        t=rec.t[r].copy(), q=rec.q[r].copy(), qd=rec.qd[r].copy(), qdd=rec.qdd[r].copy(),
+        q_des=rec.q_des[r].copy(), error=rec.q_des[r] - rec.q[r], u_commanded=rec.u_commanded[r].copy(),
+        u_applied=rec.u_applied[r].copy(), disturbance=rec.disturbance[r].copy(),
+        torque_data=rec.torque_data[r].copy(), theta=rec.theta[r].copy(), theta_true=rec.theta_true[r].copy(),
+        status=rec.status[r].copy(), falsified=rec.falsified[r].copy(), falsification_times=ftimes,
+        centre_costs=centre_costs, estimator_flops=rec.flops[r].copy(), inconsistent_times=incons,
+        reset_times=resets, stable=bool(stable), message=message,
         wall_time_s=time.perf_counter() - t_wall, scenario=scenario, controller=repr(controller))
