@@ -1,5 +1,4 @@
 import math
-import time
 
 import numpy as np
 import pytest
@@ -97,15 +96,20 @@ def test_blow_up_is_reported_not_nan():
         res.raise_if_unstable()
 
 
-def test_ellipsoid_paper_scenario_is_fast():
+def test_ellipsoid_paper_scenario_stays_in_compiled_code():
+    """The 5 s scenario with the ellipsoid leaves the compiled loop only at events.
+
+    (Its speed is measured by benchmarks/run.py, not asserted here: timings on a
+    shared machine are noise.) The progress callback runs each time the loop
+    returns to Python, so it counts the returns: a handful at most (measured:
+    one, at the end; the load-switch resets are handled inside), not one per sample.
+    """
     ctl = UnfalsifiedController(EllipsoidEstimator.from_box(*physical_prior(), on_inconsistent="status"))
-    sc = paper_scenario()
-    simulate(Scenario(t_final=0.01), ctl)  # warm-up
-    t0 = time.perf_counter()
-    res = simulate(sc, ctl)
-    elapsed = time.perf_counter() - t0
+    calls = []
+    res = simulate(paper_scenario(), ctl, progress=lambda k, n: calls.append((k, n)))
     assert res.stable and res.n_samples == 5000
-    assert elapsed < 0.3  # measured ~0.01 s
+    assert calls[-1] == (5000, 5000)
+    assert len(calls) <= 20, len(calls)
     calls = []
     simulate(Scenario(t_final=0.01), ctl, progress=lambda k, n: calls.append((k, n)))
     assert calls and calls[-1] == (10, 10)
