@@ -337,6 +337,17 @@ def apply_weight(center, shape, pphi, g_abs, eps, bound, rho, inflation):
 
 
 @numba.njit(cache=True, _nrt=False)
+def _trace_and_pphi2(shape, pphi, n):
+    # trace(P) and ||P phi||^2 (pphi holds P phi), for the min-trace weight and the DH safeguard
+    trace = 0.0
+    pphi2 = 0.0
+    for i in range(n):
+        trace += shape[i, i]
+        pphi2 += pphi[i] * pphi[i]
+    return trace, pphi2
+
+
+@numba.njit(cache=True, _nrt=False)
 def strip_contains(phi, y, bound, theta, slack):
     """True when :math:`|y - \\varphi^T\\theta| \\le \\gamma + \\text{slack}`.
 
@@ -450,11 +461,7 @@ def ellipsoid_update(center, shape, aux, phi, y, bound, method, tighten, inflati
     elif method == MIN_TRACE and n == 1:
         rho = min_volume_weight(n, g, e)  # in one dimension trace = volume: the exact interval
     elif method == MIN_TRACE:
-        trace = 0.0
-        pphi2 = 0.0
-        for i in range(n):
-            trace += shape[i, i]
-            pphi2 += work[i] * work[i]
+        trace, pphi2 = _trace_and_pphi2(shape, work, n)
         rho = min_trace_weight(g, e, bound2 * trace / pphi2)
         if rho == math.inf and n != 1:
             return NO_INFORMATION
@@ -472,11 +479,7 @@ def ellipsoid_update(center, shape, aux, phi, y, bound, method, tighten, inflati
             denom = bound2 + rho * g_abs
             k_dh = rho / denom
             s2_dh = 1.0 + rho - rho * eps * eps / denom
-            trace = 0.0
-            pphi2 = 0.0
-            for i in range(n):
-                trace += shape[i, i]
-                pphi2 += work[i] * work[i]
+            trace, pphi2 = _trace_and_pphi2(shape, work, n)
             if not (s2_dh > 0.0 and n * math.log(s2_dh) + math.log(bound2 / denom) < 0.0
                     and s2_dh * (trace - k_dh * pphi2) <= trace):
                 return NO_INFORMATION
