@@ -43,12 +43,9 @@ import math
 import warnings
 
 import numpy as np
-from scipy.linalg import solve_triangular
-from scipy.optimize import linprog
-from scipy.spatial import ConvexHull, HalfspaceIntersection
-from scipy.special import gammaln
 
 from . import config
+from ._scipy import convex_hull, halfspace_intersection, linprog, solve_triangular
 from ._validation import as_float_array, as_matrix, as_spd_matrix, as_vector
 
 __all__ = ["Ellipsoid", "Polytope", "Box"]
@@ -364,7 +361,7 @@ class Ellipsoid:
         """
         n = self.n
         logdet = 2.0 * float(np.sum(np.log(np.diag(self._chol))))
-        return 0.5 * n * math.log(math.pi) - float(gammaln(0.5 * n + 1.0)) + 0.5 * logdet
+        return 0.5 * n * math.log(math.pi) - math.lgamma(0.5 * n + 1.0) + 0.5 * logdet
 
     def volume(self):
         r"""Volume :math:`V = \dfrac{\pi^{n/2}}{\Gamma(n/2+1)} \sqrt{\det P}`.
@@ -1073,9 +1070,9 @@ class Polytope:
         if self.n == 1:
             return np.array([[lower[0]], [upper[0]]])
         halfspaces = np.hstack([self._An, -self._bn[:, None]])
-        hs = HalfspaceIntersection(halfspaces, np.asarray(center, dtype=np.float64))
+        hs = halfspace_intersection(halfspaces, np.asarray(center, dtype=np.float64))
         pts = hs.intersections
-        hull = ConvexHull(pts)
+        hull = convex_hull(pts)
         return np.ascontiguousarray(pts[hull.vertices])
 
     def volume(self):
@@ -1108,7 +1105,7 @@ class Polytope:
         if self.n == 1:
             return float(upper[0] - lower[0])
         pts = self._vertices_from_interior(center, lower, upper)
-        return float(ConvexHull(pts).volume)
+        return float(convex_hull(pts).volume)
 
     def log_volume(self):
         """``log(volume())`` (``-inf`` for an empty or flat polytope).

@@ -25,9 +25,9 @@ Two different points are both called "Chebyshev centre" in the literature:
 import time
 
 import numpy as np
-from scipy.optimize import linprog
 
 from .. import config
+from .._scipy import linprog
 from .._validation import as_float_array, as_matrix, as_vector, first_bad_row
 from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
 
