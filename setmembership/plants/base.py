@@ -46,6 +46,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from .._validation import as_kernel_vector, as_matrix, as_vector
+
 __all__ = [
     "OK",
     "SINGULAR_INERTIA",
@@ -159,3 +161,71 @@ def stack_measurements(plant, samples):
     if not phis:
         return np.empty((0, n)), np.empty(0)
     return np.ascontiguousarray(np.vstack(phis)), np.ascontiguousarray(np.concatenate(ys))
+
+
+class MechanicalPlantMethods:
+    """The protocol methods every mechanical plant shares, written once.
+
+    A plant class sets ``n_params``, ``n_dof``, a ``regressor(q, qd, qdd)``
+    method and ``_regressor_stack`` (its numba kernel
+    ``(Q, QD, QDD, out)`` filling ``out`` of shape ``(N n_dof, n_params)``, as a
+    ``staticmethod``), and inherits :meth:`inverse_dynamics`,
+    :meth:`measurement` and :meth:`record`.
+    """
+
+    def inverse_dynamics(self, theta, q, qd, qdd):
+        """Torque ``tau = Y(q, qd, qdd) theta`` of parameter ``theta``, shape (n_dof,).
+
+        Parameters
+        ----------
+        theta : array_like, shape (n_params,)
+        q, qd, qdd : array_like, shape (n_dof,)
+            Joint positions, velocities and accelerations.
+        """
+        th = as_kernel_vector(theta, "theta", self.n_params)
+        return self.regressor(q, qd, qdd) @ th
+
+    def measurement(self, q, qd, qdd, tau):
+        """One sample as strips: ``(Phi, y) = (regressor(q, qd, qdd), tau)``.
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like, shape (n_dof,)
+            Joint positions, velocities and accelerations.
+        tau : array_like, shape (n_dof,)
+            The torque the estimator should see (commanded or applied: the
+            caller's choice).
+
+        Returns
+        -------
+        Phi : ndarray, shape (n_dof, n_params)
+        y : ndarray, shape (n_dof,)
+            A copy of ``tau``.
+        """
+        Phi = self.regressor(q, qd, qdd)
+        return Phi, as_vector(tau, "tau", self.n_dof).copy()
+
+    def record(self, q, qd, qdd, tau):
+        """A whole record as strips.
+
+        Parameters
+        ----------
+        q, qd, qdd, tau : array_like, shape (N, n_dof)
+            One sample per row.
+
+        Returns
+        -------
+        Phi : ndarray, shape (N n_dof, n_params)
+            Rows ``n_dof k ... n_dof k + n_dof - 1`` are the regressor of sample ``k``.
+        y : ndarray, shape (N n_dof,)
+            ``tau`` flattened sample by sample.
+        """
+        d = self.n_dof
+        q = as_matrix(q, "q", (None, d))
+        n = q.shape[0]
+        qd = as_matrix(qd, "qd", (n, d))
+        qdd = as_matrix(qdd, "qdd", (n, d))
+        tau = as_matrix(tau, "tau", (n, d))
+        out = np.empty((d * n, self.n_params))
+        self._regressor_stack(q, qd, qdd, out)
+        return out, tau.reshape(-1).copy()

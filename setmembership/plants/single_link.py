@@ -20,8 +20,8 @@ import numba
 import numpy as np
 
 from .. import config
-from .._validation import as_float_array, as_kernel_vector, as_matrix, as_nonnegative_scalar, as_vector
-from .base import OK, SINGULAR_INERTIA
+from .._validation import as_float_array, as_kernel_vector, as_nonnegative_scalar, as_vector
+from .base import OK, SINGULAR_INERTIA, MechanicalPlantMethods
 
 __all__ = [
     "single_link_regressor_into",
@@ -108,7 +108,7 @@ def _state(x, name):
 
 
 
-class SingleLink:
+class SingleLink(MechanicalPlantMethods):
     """One link with friction and gravity as a :class:`~setmembership.plants.base.MechanicalPlant`.
 
     Stateless; all joint quantities are arrays of shape (1,) (strict shapes, as
@@ -127,6 +127,7 @@ class SingleLink:
     n_params = 4
     n_outputs = 1
     n_dof = 1
+    _regressor_stack = staticmethod(single_link_regressor_stack_into)
 
     def __repr__(self):
         return "SingleLink()"
@@ -171,11 +172,6 @@ class SingleLink:
         single_link_regressor_into(q, qd, qdd, out)
         return out
 
-    def inverse_dynamics(self, theta, q, qd, qdd):
-        """Torque ``u = J qdd + b qd + fc sign(qd) + mgl sin q``, shape (1,), for parameter ``theta``."""
-        th = as_kernel_vector(theta, "theta", 4)
-        return self.regressor(q, qd, qdd) @ th
-
     def forward_dynamics(self, theta, q, qd, tau):
         """Acceleration ``qdd = (tau - b qd - fc sign(qd) - mgl sin q) / J``, shape (1,).
 
@@ -189,32 +185,6 @@ class SingleLink:
         if single_link_forward_dynamics_into(th, q, qd, tau, out) != OK:
             raise ValueError(f"theta[0] (the inertia J) must be > 0, got {th[0]}")
         return out
-
-    def measurement(self, q, qd, qdd, tau):
-        """One sample as a strip: ``(regressor(q, qd, qdd), tau)``, shapes (1, 4) and (1,)."""
-        Phi = self.regressor(q, qd, qdd)
-        return Phi, _state(tau, "tau").copy()
-
-    def record(self, q, qd, qdd, tau):
-        """A whole record as strips.
-
-        Parameters
-        ----------
-        q, qd, qdd, tau : array_like, shape (N, 1)
-
-        Returns
-        -------
-        Phi : ndarray, shape (N, 4)
-        y : ndarray, shape (N,)
-        """
-        q = as_matrix(q, "q", (None, 1))
-        n = q.shape[0]
-        qd = as_matrix(qd, "qd", (n, 1))
-        qdd = as_matrix(qdd, "qdd", (n, 1))
-        tau = as_matrix(tau, "tau", (n, 1))
-        out = np.empty((n, 4))
-        single_link_regressor_stack_into(q, qd, qdd, out)
-        return out, tau.reshape(-1).copy()
 
     @staticmethod
     def physical_prior_box(bound=config.PRIOR_BOUND, min_inertia=config.PRIOR_MIN_INERTIA):

@@ -28,8 +28,8 @@ import numba
 import numpy as np
 
 from .. import config
-from .._validation import as_float_array, as_kernel_vector, as_matrix, as_nonnegative_scalar, as_vector
-from .base import OK, SINGULAR_INERTIA
+from .._validation import as_float_array, as_kernel_vector, as_nonnegative_scalar, as_vector
+from .base import OK, SINGULAR_INERTIA, MechanicalPlantMethods
 
 __all__ = [
     "inertia_into",
@@ -297,7 +297,7 @@ def _state(x, name):
     return as_vector(x, name, 2)
 
 
-class TwoLinkArm:
+class TwoLinkArm(MechanicalPlantMethods):
     """The seed paper's two-link planar arm as a :class:`~setmembership.plants.base.MechanicalPlant`.
 
     Stateless: every method takes the parameter ``theta`` (shape (4,)) and the
@@ -327,6 +327,7 @@ class TwoLinkArm:
     n_dof = 2
 
     theta_from_physical = staticmethod(theta_from_physical)
+    _regressor_stack = staticmethod(regressor_stack_into)
 
     def __repr__(self):
         return "TwoLinkArm()"
@@ -362,11 +363,6 @@ class TwoLinkArm:
         slotine_li_regressor_into(q, qd, qr_d, qr_dd, out)
         return out
 
-    def inverse_dynamics(self, theta, q, qd, qdd):
-        """Torque ``tau = H qdd + C qd = Y(q, qd, qdd) theta``, shape (2,)."""
-        th = as_kernel_vector(theta, "theta", 4)
-        return self.regressor(q, qd, qdd) @ th
-
     def forward_dynamics(self, theta, q, qd, tau):
         """Joint acceleration ``qdd = H(theta, q)^-1 (tau - C(theta, q, qd) qd)``, shape (2,).
 
@@ -381,44 +377,6 @@ class TwoLinkArm:
         if forward_dynamics_into(th, q, qd, tau, out) != OK:
             raise ValueError(f"theta = {th.tolist()} gives an inertia matrix that is not positive definite at q = {q.tolist()}")
         return out
-
-    # -- protocol -----------------------------------------------------------
-
-    def measurement(self, q, qd, qdd, tau):
-        """One sample as strips: ``(Phi, y) = (Y(q, qd, qdd), tau)``.
-
-        Returns
-        -------
-        Phi : ndarray, shape (2, 4)
-        y : ndarray, shape (2,)
-            A copy of ``tau`` (the torque the estimator should see: commanded or
-            applied, the caller's choice).
-        """
-        Phi = self.regressor(q, qd, qdd)
-        return Phi, _state(tau, "tau").copy()
-
-    def record(self, q, qd, qdd, tau):
-        """A whole record as strips.
-
-        Parameters
-        ----------
-        q, qd, qdd, tau : array_like, shape (N, 2)
-
-        Returns
-        -------
-        Phi : ndarray, shape (2 N, 4)
-            Rows ``2k, 2k+1`` are ``Y(q[k], qd[k], qdd[k])``.
-        y : ndarray, shape (2 N,)
-            ``tau`` flattened sample by sample.
-        """
-        q = as_matrix(q, "q", (None, 2))
-        n = q.shape[0]
-        qd = as_matrix(qd, "qd", (n, 2))
-        qdd = as_matrix(qdd, "qdd", (n, 2))
-        tau = as_matrix(tau, "tau", (n, 2))
-        out = np.empty((2 * n, 4))
-        regressor_stack_into(q, qd, qdd, out)
-        return out, tau.reshape(-1).copy()
 
     # -- physical priors ----------------------------------------------------
 
