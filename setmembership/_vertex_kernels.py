@@ -29,7 +29,15 @@ representation (:func:`cut`), by one double-description step (Motzkin et al.,
   test; :math:`|Z| \ge n - 1` is checked first, with bit counts). When
   :math:`|Z| = n - 1` and :math:`u` or :math:`w` is simple (on exactly ``n``
   facets, whose normals are then independent) the face of :math:`Z` is a
-  segment and the pair is an edge without the search;
+  segment and the pair is an edge without the search. The incidence is also
+  kept transposed for the step (per facet, the bit set of its vertices), so
+  that the neighbours of a simple outside vertex :math:`w` are read off as
+  the inside vertices on all but one of its ``n`` facets (``n`` ANDs of bit
+  sets over the vertices, instead of a test against every inside vertex),
+  and the search "no other vertex on all of :math:`Z`" is the AND of the
+  bit sets of :math:`Z`'s facets. On the correlated data of a closed loop
+  (simple polytopes of about 1000 vertices, a cut removing about 100 of
+  them) the pair loop was the step's cost;
 * a new vertex on exactly ``n`` facets is refined by one Newton step on those
   facets' equations (so that its error does not accumulate over the cuts),
   and its incidence is completed with the other facets it meets within the
@@ -54,6 +62,8 @@ import math
 
 import numba
 import numpy as np
+from numba.cpython.unsafe.numbers import trailing_zeros
+from numba.extending import intrinsic
 
 from . import config
 from .kernels import INCONSISTENT, INVALID_INPUT, NO_INFORMATION, UNRESOLVED, UPDATED, _check_rows
@@ -84,24 +94,27 @@ _ROUNDING_GUARD = config.ROUNDING_GUARD
 _VERTEX_RTOL = VERTEX_RTOL
 _UNIT_ROUNDOFF = 2.0 ** -53
 
-_M1 = np.uint64(0x5555555555555555)
-_M2 = np.uint64(0x3333333333333333)
-_M4 = np.uint64(0x0F0F0F0F0F0F0F0F)
-_H01 = np.uint64(0x0101010101010101)
 _ONE = np.uint64(1)
 _ZERO = np.uint64(0)
-_S1 = np.uint64(1)
-_S2 = np.uint64(2)
-_S4 = np.uint64(4)
-_S56 = np.uint64(56)
+
+
+@intrinsic
+def _ctpop(typingctx, x):
+    # the CPU's population count (llvm.ctpop)
+    def codegen(context, builder, signature, args):
+        return builder.ctpop(args[0])
+    return x(x), codegen
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def _popcount(x):
-    x = x - ((x >> _S1) & _M1)
-    x = (x & _M2) + ((x >> _S2) & _M2)
-    x = (x + (x >> _S4)) & _M4
-    return np.int64((x * _H01) >> _S56)
+    return np.int64(_ctpop(x))
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _ctz(x):
+    # index of the lowest set bit of a non-zero word
+    return np.int64(trailing_zeros(x))
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
@@ -154,24 +167,59 @@ def _refine(x, incx, A, b, n, work):
     k = 0
     for w in range(W):
         word = incx[w]
-        if word == _ZERO:
-            continue
-        for bitpos in range(64):
-            if (word >> np.uint64(bitpos)) & _ONE:
-                f = w * 64 + bitpos
-                if k >= n:
-                    return
-                s = b[f]
-                for j in range(n):
-                    Mx[k, j] = A[f, j]
-                    s -= A[f, j] * x[j]
-                r[k] = s
-                k += 1
+        while word != _ZERO:
+            f = w * 64 + _ctz(word)
+            word &= word - _ONE
+            if k >= n:
+                return
+            s = b[f]
+            for j in range(n):
+                Mx[k, j] = A[f, j]
+                s -= A[f, j] * x[j]
+            r[k] = s
+            k += 1
     if k != n:
         return
     if _solve_inplace(Mx, r, n):
         for j in range(n):
             x[j] += r[j]
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _new_vertex(V, Vb, incb, zw, W, s, u, wv, k, n, fw, fb):
+    # the point where the edge [u, wv] crosses the hyperplane, on Z = zw[:W] and the new facet
+    su = s[u]
+    sw = s[wv]
+    den = sw - su
+    for j in range(n):
+        Vb[k, j] = (sw * V[u, j] - su * V[wv, j]) / den
+    for w in range(W):
+        incb[k, w] = zw[w]
+    incb[k, fw] |= fb
+    return k + 1
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _only_pair(zw, W, R0, VW, nw, nv, u, wv):
+    # the combinatorial adjacency test with the transposed incidence: no vertex other than
+    # u and wv lies on every facet of Z = zw[:W] (AND of the facets' vertex bit sets)
+    for q in range(nw):
+        if q == nw - 1 and (nv & 63) != 0:
+            t = (_ONE << np.uint64(nv & 63)) - _ONE
+        else:
+            t = ~_ZERO
+        for w in range(W):
+            word = zw[w]
+            while word != _ZERO:
+                t &= zw[R0 + (w * 64 + _ctz(word)) * VW + q]
+                word &= word - _ONE
+        if q == (u >> 6):
+            t &= ~_bit(u)
+        if q == (wv >> 6):
+            t &= ~_bit(wv)
+        if t != _ZERO:
+            return False
+    return True
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
@@ -196,8 +244,12 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
         Scratch (signed distances).
     idx : int64 array (2 vcap,)
         Scratch (indices of inside and outside vertices).
-    zw : uint64 array (W + 64 W,)
-        Scratch (``Z``, then the vertex count of each facet slot).
+    zw : uint64 array (W + 64 W + (64 W + 2) ceil(vcap / 64) + n,)
+        Scratch: ``Z``, the vertex count of each facet slot, then the incidence
+        transposed (for each facet slot the bit set of its vertices), the bit set
+        of the inside vertices, one of candidates and ``n`` offsets. With only the first
+        ``W + 64 W`` words the edges are found by the pair loop alone (same
+        result, slower).
     work : float64 array (n^2 + n,)
         Scratch of the refinement.
 
@@ -275,8 +327,81 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
     n_kept = k
     # new vertices on the edges that cross the hyperplane
     need = n - 1
+    F = alive.shape[0]
+    VW = (vcap + 63) >> 6
+    R0 = W + F
+    use_bits = n >= 2 and zw.shape[0] >= R0 + F * VW + 2 * VW + n
+    nw = (nv + 63) >> 6
+    if use_bits:
+        # the incidence transposed: row f (zw[R0 + f VW:]) is the bit set of the vertices on
+        # facet slot f; then the bit set of the inside vertices
+        IN0 = R0 + F * VW
+        C0 = IN0 + VW
+        L0 = C0 + VW
+        for f in range(F):
+            for q in range(nw):
+                zw[R0 + f * VW + q] = _ZERO
+        for i in range(nv):
+            bi = _bit(i)
+            qi = i >> 6
+            for w in range(W):
+                word = inc[i, w]
+                while word != _ZERO:
+                    f = w * 64 + _ctz(word)
+                    zw[R0 + f * VW + qi] |= bi
+                    word &= word - _ONE
+        for q in range(nw):
+            zw[IN0 + q] = _ZERO
+        for qi in range(pi):
+            i = idx[qi]
+            zw[IN0 + (i >> 6)] |= _bit(i)
     for qo in range(vcap, po):
         wv = idx[qo]
+        cw = 0
+        for w in range(W):
+            cw += _popcount(inc[wv, w])
+        if use_bits and cw == n:
+            # a simple outside vertex: its neighbours are the other vertices on n - 1 of its
+            # n facets; candidates = inside vertices on all but one of them (bit sets, in
+            # increasing index order, as the pair loop below would visit them)
+            p = 0
+            for w in range(W):
+                word = inc[wv, w]
+                while word != _ZERO:
+                    zw[L0 + p] = np.uint64(R0 + (w * 64 + _ctz(word)) * VW)
+                    p += 1
+                    word &= word - _ONE
+            for q in range(nw):
+                ins = zw[IN0 + q]
+                acc = _ZERO
+                if ins != _ZERO and ((zw[zw[L0] + q] | zw[zw[L0 + 1] + q]) & ins) != _ZERO:
+                    # OR over the dropped facet of the AND of the others: prefix and suffix ANDs
+                    pre = ins
+                    for drop in range(n):
+                        t = pre
+                        for l in range(drop + 1, n):
+                            t &= zw[zw[L0 + l] + q]
+                        acc |= t
+                        pre &= zw[zw[L0 + drop] + q]
+                zw[C0 + q] = acc
+            for q in range(nw):
+                word = zw[C0 + q]
+                while word != _ZERO:
+                    u = q * 64 + _ctz(word)
+                    word &= word - _ONE
+                    cnt = 0
+                    for w in range(W):
+                        z = inc[u, w] & inc[wv, w]
+                        zw[w] = z
+                        cnt += _popcount(z)
+                    if cnt < need:
+                        continue
+                    if cnt > need and not _only_pair(zw, W, R0, VW, nw, nv, u, wv):
+                        continue
+                    if k >= vcap:
+                        return FULL_VERTICES, nv
+                    k = _new_vertex(V, Vb, incb, zw, W, s, u, wv, k, n, fw, fb)
+            continue
         for qi in range(pi):
             u = idx[qi]
             cnt = 0
@@ -286,41 +411,36 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
                 cnt += _popcount(z)
             if cnt < need:
                 continue
-            adjacent = True
             simple = False
             if cnt == need:
                 # |Z| = n - 1 and u or w simple (on exactly n facets, whose normals are then
                 # independent): Z has rank n - 1, its face is a segment, the edge [u, w]
                 cu = 0
-                cw = 0
                 for w in range(W):
                     cu += _popcount(inc[u, w])
-                    cw += _popcount(inc[wv, w])
                 simple = cu == n or cw == n
-            for v in range(0 if not simple else nv, nv):
-                if v == u or v == wv:
-                    continue
-                inside_all = True
-                for w in range(W):
-                    if (inc[v, w] & zw[w]) != zw[w]:
-                        inside_all = False
-                        break
-                if inside_all:
-                    adjacent = False
-                    break
-            if not adjacent:
-                continue
+            if not simple:
+                if use_bits:
+                    if not _only_pair(zw, W, R0, VW, nw, nv, u, wv):
+                        continue
+                else:
+                    adjacent = True
+                    for v in range(nv):
+                        if v == u or v == wv:
+                            continue
+                        inside_all = True
+                        for w in range(W):
+                            if (inc[v, w] & zw[w]) != zw[w]:
+                                inside_all = False
+                                break
+                        if inside_all:
+                            adjacent = False
+                            break
+                    if not adjacent:
+                        continue
             if k >= vcap:
                 return FULL_VERTICES, nv
-            su = s[u]
-            sw = s[wv]
-            den = sw - su
-            for j in range(n):
-                Vb[k, j] = (sw * V[u, j] - su * V[wv, j]) / den
-            for w in range(W):
-                incb[k, w] = zw[w]
-            incb[k, fw] |= fb
-            k += 1
+            k = _new_vertex(V, Vb, incb, zw, W, s, u, wv, k, n, fw, fb)
     # the new facet
     for j in range(n):
         A[fslot, j] = a[j]
@@ -352,9 +472,8 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
         for w in range(W):
             word = incb[i, w]
             while word != _ZERO:
-                low = word & (~word + _ONE)
-                zw[W + w * 64 + _popcount(low - _ONE)] += _ONE
-                word ^= low
+                zw[W + w * 64 + _ctz(word)] += _ONE
+                word &= word - _ONE
     for f in range(F):
         if alive[f] == 0 or np.int64(zw[W + f]) >= n:
             continue

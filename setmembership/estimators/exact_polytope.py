@@ -176,7 +176,7 @@ class ExactPolytopeEstimator(_RecursiveSet):
         self._incb = np.empty_like(inc)
         self._s = np.empty(vcap)
         self._idx = np.empty(2 * vcap, dtype=np.int64)
-        self._zw = np.empty(words + 64 * words, dtype=np.uint64)
+        self._zw = np.empty(words + 64 * words + (64 * words + 2) * (-(-vcap // 64)) + n, dtype=np.uint64)
         self._work = np.empty(n * n + n)
         self._neg = np.empty(n)
 
