@@ -43,6 +43,13 @@ __all__ = [
     "PRIOR_BALL_MARGIN",
     "FALSIFICATION_TOL",
     "DUE_TIME_TOL",
+    "SMALL_LP_PRIMAL_RTOL",
+    "SMALL_LP_DUAL_RTOL",
+    "SMALL_LP_GAP_RTOL",
+    "SMALL_LP_UNIQUE_RTOL",
+    "SMALL_LP_ZERO_RTOL",
+    "SMALL_LP_DEGENERATE_RTOL",
+    "SMALL_LP_MAX_ITER_FACTOR",
 ]
 
 #: Ellipsoid update used when none is named.
@@ -205,3 +212,33 @@ EXACT_MAX_VERTICES = 4000
 
 #: Exact recursive polytope: default number of facet slots (rounded up to a multiple of 64).
 EXACT_MAX_FACETS = 512
+
+#: Small dense LP solver of the exact polytope's centres (``setmembership._small_lp``):
+#: an answer is certified when no row is violated by more than this times
+#: ``1 + |h_i| + |g_i|'|z|``.
+SMALL_LP_PRIMAL_RTOL = 1e-9
+
+#: Small LP solver: accepted dual residual ``|G_B' lam - c|_inf`` relative to
+#: ``|c|_inf + |G_B|'|lam|`` (and negative multipliers down to this times the largest).
+SMALL_LP_DUAL_RTOL = 1e-9
+
+#: Small LP solver: accepted duality gap ``|c'z - h_B' lam|`` relative to
+#: ``1 + |c'z| + |h_B|'|lam|``.
+SMALL_LP_GAP_RTOL = 1e-9
+
+#: Small LP solver: the optimum is taken as unique when every multiplier of the final
+#: basis is above this times the largest (strict complementarity; HiGHS' answer is
+#: tested at 1e-9, so the two agree on the cases decided here).
+SMALL_LP_UNIQUE_RTOL = 1e-7
+
+#: Small LP solver: a multiplier below this times the largest is zero; with no other
+#: row active the optimum is then certainly not unique. Between this and
+#: ``SMALL_LP_UNIQUE_RTOL`` the question is left to HiGHS.
+SMALL_LP_ZERO_RTOL = 1e-12
+
+#: Small LP solver: a row outside the basis with relative slack below this counts as
+#: active (the vertex is degenerate and a zero multiplier then decides nothing).
+SMALL_LP_DEGENERATE_RTOL = 1e-9
+
+#: Small LP solver: iteration cap, this times ``rows + variables``.
+SMALL_LP_MAX_ITER_FACTOR = 20

@@ -40,6 +40,7 @@ import warnings
 
 import numpy as np
 
+from .. import _small_lp
 from .. import _vertex_kernels as vk
 from .. import config, kernels
 from .._scipy import row_norms
@@ -125,6 +126,8 @@ class ExactPolytopeEstimator(_RecursiveSet):
     #: The centre the unfalsified controller asks for by default: the Chebyshev
     #: centre, tie-broken towards the parameter in the loop (Tsao and Safonov's choice).
     preferred_centre = "chebyshev"
+    #: Centres that the compiled LP solver could not certify and HiGHS computed.
+    n_centre_fallbacks = 0
 
     def __init__(self, prior, upper=None, *, on_inconsistent=config.DEFAULT_ON_INCONSISTENT,
                  inflation=0.0, max_vertices=config.EXACT_MAX_VERTICES,
@@ -481,10 +484,22 @@ class ExactPolytopeEstimator(_RecursiveSet):
         return self._V[:int(self._meta[0])].mean(axis=0)
 
     def chebyshev_center(self, reference=None):
-        """Centre and radius of the largest inscribed ball: one LP over the facets.
+        r"""Centre and radius of the largest inscribed ball: an LP over the facets.
 
         Ties are broken towards ``reference`` (L1 norm; default :attr:`center`),
-        as :meth:`setmembership.PolytopeEstimator.chebyshev_center` does.
+        as :meth:`setmembership.PolytopeEstimator.chebyshev_center` does. With
+        unit rows :math:`\hat a_i = a_i/\lVert a_i\rVert`, stage 1 is
+
+        .. math:: r^* = \max_{x, r}\; r \quad\text{s.t.}\quad \hat a_i^\top x + r \le \hat b_i,
+
+        solved around :attr:`center`; when its optimum is unique (strict
+        complementarity) it is the answer. Otherwise stage 2 picks, among the
+        points with :math:`r \ge r^* - \text{LP\_TIE\_RTOL}\,|r^*|`, the one
+        closest to ``reference`` in the L1 norm. Both stages are solved by the
+        compiled dense solver of :mod:`setmembership._small_lp`, whose every
+        answer carries a certificate (primal and dual feasibility, duality gap)
+        and a decided uniqueness; without one, HiGHS solves the same LPs
+        (:attr:`n_centre_fallbacks` counts these calls).
 
         Parameters
         ----------
@@ -498,10 +513,17 @@ class ExactPolytopeEstimator(_RecursiveSet):
         if self._par is not None:
             return self._par.chebyshev_center(reference)
         A, b = self.facets
+        x0 = self.center
+        ref = x0 if reference is None else as_vector(reference, "reference", self._n)
+        nr = row_norms(A)
+        small = _small_lp.tiebroken_centre(A / nr[:, None], b / nr, x0, ref)
+        if small is not None:
+            return small
+        self.n_centre_fallbacks += 1
         fast = self._unique_chebyshev(A, b)
         if fast is not None:
             return fast
-        return self._chebyshev_of(A, b, reference)
+        return self._chebyshev_of(A, b, ref, small_lp=False)
 
     def _unique_chebyshev(self, A, b):
         """One LP (HiGHS dual simplex, no presolve), recentred at :attr:`center`; ``None`` unless the optimum is unique.

@@ -270,18 +270,30 @@ class _RecursiveSet:
             lower[i], upper[i] = self._range_along(e)
         return lower, upper
 
-    def _chebyshev_of(self, A, b, reference):
-        """Largest inscribed ball of ``{A x <= b}``, ties broken towards ``reference`` (L1), as in the polytope."""
+    def _chebyshev_of(self, A, b, reference, small_lp=True):
+        """Largest inscribed ball of ``{A x <= b}``, ties broken towards ``reference`` (L1), as in the polytope.
+
+        Both LPs (stage 1 and the L1 tie-break) by the certified compiled solver
+        (:func:`setmembership._small_lp.tiebroken_centre`, solved around
+        :attr:`center`) unless ``small_lp`` is false or it has no certificate;
+        then by HiGHS (``chebyshev_lp``, ``tiebreak_lp``).
+        """
         from .._scipy import chebyshev_lp, tiebreak_lp
 
         n = self._n
+        ref = self.center if reference is None else as_vector(reference, "reference", n)
         nr = row_norms(A)
         An, bn = A / nr[:, None], b / nr
+        if small_lp:
+            from .. import _small_lp
+
+            out = _small_lp.tiebroken_centre(An, bn, self.center, ref, unique_shortcut=False)
+            if out is not None:
+                return out
         res = chebyshev_lp(An, bn)
         if res.status != "optimal":
             raise RuntimeError(f"Chebyshev LP failed: {res.message}")
         x1, r1 = res.x.copy(), float(res.value)
-        ref = self.center if reference is None else as_vector(reference, "reference", n)
         res2 = tiebreak_lp(An, bn, r1, ref)
         x = x1
         if res2.status == 0 and res2.x is not None:

@@ -1,0 +1,214 @@
+"""The compiled small LP solver against HiGHS: random, degenerate, unbounded, infeasible and thin LPs; the centres."""
+
+import numpy as np
+import pytest
+
+from setmembership import Box, ExactPolytopeEstimator, ParallelotopeEstimator, _small_lp, config
+from setmembership._scipy import chebyshev_lp, linprog, row_norms, tiebreak_lp
+
+
+def highs(c, A, b):
+    """max c'x s.t. A x <= b by HiGHS: (status, value)."""
+    res = linprog(-c, A_ub=A, b_ub=b, bounds=[(None, None)] * A.shape[1], method="highs")
+    status = {0: "optimal", 2: "infeasible", 3: "unbounded"}.get(res.status, "failed")
+    return status, (-res.fun if res.status == 0 else None)
+
+
+def check_against_highs(c, A, b):
+    mine = _small_lp.solve(c, A, b)
+    status, value = highs(c, A, b)
+    assert mine.status == status, (mine, status)
+    assert mine.certified, mine.checks
+    if status == "optimal":
+        assert abs(mine.value - value) <= 1e-8 * (1 + abs(value))
+        assert (A @ mine.x - b <= 1e-9 * (1 + np.abs(b) + np.abs(A) @ np.abs(mine.x))).all()
+        # the multipliers are a dual certificate: A'lam = c, lam >= 0, b'lam = value
+        np.testing.assert_allclose(A.T @ mine.lam, c, atol=1e-9 * (1 + np.abs(c).max()))
+        assert (mine.lam >= 0).all() and abs(b @ mine.lam - mine.value) <= 1e-8 * (1 + abs(value))
+    if status == "unbounded":
+        assert c @ mine.ray > 0 and (A @ mine.ray <= 1e-12 * np.abs(mine.ray).max() * np.abs(A).sum(1)).all()
+    return mine
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_random_lps_agree_with_highs(seed):
+    rng = np.random.default_rng(seed)
+    m, n = int(rng.integers(3, 120)), int(rng.integers(1, 10))
+    A = rng.normal(size=(m, n)) * 10.0 ** rng.uniform(-2, 2, size=(m, 1))
+    x0 = rng.normal(size=n)
+    b = A @ x0 + rng.uniform(0, 1, m)
+    c = rng.normal(size=n)
+    check_against_highs(c, A, b)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_degenerate_lps(seed):
+    """Many rows through the optimal vertex (and duplicated rows): a certified optimum, HiGHS' value."""
+    rng = np.random.default_rng(100 + seed)
+    n = int(rng.integers(2, 7))
+    xs = rng.normal(size=n)
+    # rows active at xs: positive combinations of n base normals (the optimum for c = sum of them)
+    base = rng.normal(size=(n, n))
+    mix = rng.uniform(0, 1, size=(3 * n, n))
+    A = np.vstack([base, mix @ base, base[:2], rng.normal(size=(20, n))])
+    b = A @ xs
+    b[-20:] += rng.uniform(0.1, 1, 20)
+    c = base.sum(axis=0) + 0.0
+    mine = check_against_highs(c, A, b)
+    assert np.abs(mine.x - xs).max() <= 1e-8 * (1 + np.abs(xs).max()) or mine.unique is not True
+
+
+def test_cube_with_a_diagonal_objective_and_tied_corners():
+    n = 6
+    A = np.vstack([np.eye(n), -np.eye(n), np.ones((1, n)), -np.ones((1, n))])
+    b = np.r_[np.ones(2 * n), 2.0, 2.0]
+    for c in (np.ones(n), np.r_[1.0, np.zeros(n - 1)], np.zeros(n)):
+        check_against_highs(c, A, b)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_unbounded_lps(seed):
+    rng = np.random.default_rng(200 + seed)
+    n = int(rng.integers(2, 6))
+    A = rng.normal(size=(n - 1, n))
+    b = rng.uniform(0, 1, n - 1)
+    c = rng.normal(size=n)
+    mine = check_against_highs(c, A, b)
+    assert mine.status == "unbounded"
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_infeasible_lps(seed):
+    rng = np.random.default_rng(300 + seed)
+    n = int(rng.integers(1, 6))
+    a = rng.normal(size=(1, n))
+    A = np.vstack([a, -a, rng.normal(size=(5, n))])
+    b = np.r_[-1.0, -1.0, rng.uniform(0, 1, 5)]  # a'x <= -1 and a'x >= 1
+    mine = check_against_highs(rng.normal(size=n), A, b)
+    assert mine.status == "infeasible"
+
+
+@pytest.mark.parametrize("width", [1e-3, 1e-6, 1e-9])
+def test_thin_sets_chebyshev_radius(width):
+    """A slab thin in one rotated direction: the radius is half the width, as HiGHS says."""
+    rng = np.random.default_rng(4)
+    n = 4
+    Q = np.linalg.qr(rng.normal(size=(n, n)))[0]
+    A = np.vstack([Q, -Q])
+    b = np.r_[1.0, 1.0, 1.0, 0.5 * width, 1.0, 1.0, 1.0, 0.5 * width]
+    An, bn = A / row_norms(A)[:, None], b / row_norms(A)
+    res, x, r = _small_lp.chebyshev(An, bn, np.zeros(n))
+    assert res.certified
+    ref = chebyshev_lp(An, bn)
+    assert abs(r - 0.5 * width) <= 1e-12 + 1e-9 * width
+    assert abs(r - ref.value) <= 1e-10
+
+
+def test_uniqueness_is_decided_or_left_open():
+    # triangle: unique centre
+    A = np.array([[-1.0, 0.0], [0.0, -1.0], [1.0, 1.0]])
+    b = np.array([0.0, 0.0, 1.0])
+    An, bn = A / row_norms(A)[:, None], b / row_norms(A)
+    res, x, r = _small_lp.chebyshev(An, bn, np.array([0.2, 0.2]))
+    assert res.certified and res.unique is True
+    # a long rectangle: every centre on a segment, certainly not unique
+    A = np.vstack([np.eye(2), -np.eye(2)])
+    b = np.array([2.0, 1.0, 2.0, 1.0])
+    res, x, r = _small_lp.chebyshev(A, b, np.array([0.3, 0.1]))
+    assert res.certified and res.unique is False and abs(r - 1.0) < 1e-14
+    # the square: the centre is unique but four rows are active at it (undecided here)
+    b = np.ones(4)
+    res, x, r = _small_lp.chebyshev(A, b, np.array([0.3, 0.1]))
+    assert res.certified and res.unique in (None, True)
+    np.testing.assert_allclose(x, 0.0, atol=1e-14)
+
+
+def test_tiebreak_matches_highs_on_the_rectangle():
+    A = np.vstack([np.eye(2), -np.eye(2)])
+    b = np.array([2.0, 1.0, 2.0, 1.0])
+    ref = np.array([5.0, 0.3])
+    out = _small_lp.tiebroken_centre(A, b, np.zeros(2), ref)
+    assert out is not None
+    r1 = 1.0
+    h = tiebreak_lp(A, b, r1, ref)
+    np.testing.assert_allclose(out[0], h.x[:2], atol=1e-9)
+    assert abs(out[0][0] - 1.0) < 1e-5 and out[1] > 0.99
+
+
+def test_iteration_limit_is_reported_and_not_certified():
+    rng = np.random.default_rng(5)
+    A = rng.normal(size=(40, 4))
+    b = A @ rng.normal(size=4) + 1.0
+    res = _small_lp.maximise(rng.normal(size=4), A, b, np.linalg.lstsq(A, b - 1.0, rcond=None)[0], max_iter=1)
+    assert res.status == "iteration limit" and not res.certified
+
+
+def _exact_with_strips(n, N, seed):
+    rng = np.random.default_rng(seed)
+    theta = rng.uniform(-0.5, 0.5, n)
+    Phi = rng.normal(size=(N, n))
+    y = Phi @ theta + rng.uniform(-0.1, 0.1, N)
+    est = ExactPolytopeEstimator.from_box(-np.ones(n), np.ones(n), on_inconsistent="status")
+    est.update_batch(Phi, y, 0.1)
+    return est, theta
+
+
+def _highs_centre(est, reference):
+    A, b = est.facets
+    fast = est._unique_chebyshev(A, b)
+    if fast is not None:
+        return fast
+    return est._chebyshev_of(A, b, reference, small_lp=False)
+
+
+@pytest.mark.parametrize("n,N,seed", [(2, 5, 0), (2, 200, 1), (3, 8, 2), (4, 20, 3), (4, 500, 4), (5, 60, 5)])
+def test_exact_polytope_centre_is_highs_tiebroken_centre(n, N, seed):
+    """The compiled centre against the HiGHS path (same LPs), with references inside and outside."""
+    est, theta = _exact_with_strips(n, N, seed)
+    rng = np.random.default_rng(seed)
+    for ref in (None, theta, theta + rng.normal(size=n), 3.0 * np.ones(n)):
+        before = est.n_centre_fallbacks
+        x, r = est.chebyshev_center(ref)
+        xh, rh = _highs_centre(est, est.center if ref is None else ref)
+        scale = 1 + np.abs(xh).max()
+        np.testing.assert_allclose(x, xh, atol=1e-7 * scale)
+        assert abs(r - rh) <= 1e-7 * scale
+        assert est.contains(x) and r > 0
+        assert est.n_centre_fallbacks - before in (0, 1)
+
+
+def test_no_certificate_falls_back_to_highs_and_is_counted(monkeypatch):
+    est, theta = _exact_with_strips(3, 40, 7)
+    x_small, r_small = est.chebyshev_center(theta)
+    before = est.n_centre_fallbacks
+    highs_before = _small_lp.counters["highs"]
+    monkeypatch.setattr(config, "SMALL_LP_PRIMAL_RTOL", -1.0)  # no answer can be certified
+    x, r = est.chebyshev_center(theta)
+    assert est.n_centre_fallbacks == before + 1
+    assert _small_lp.counters["highs"] == highs_before + 1
+    assert _small_lp.counters["reasons"]["stage 1 not certified"] >= 1
+    np.testing.assert_allclose(x, x_small, atol=1e-7)
+    assert abs(r - r_small) <= 1e-7
+
+
+def test_parallelotope_centre_agrees_with_highs():
+    rng = np.random.default_rng(8)
+    n = 4
+    par = ParallelotopeEstimator(Box(-np.ones(n), np.ones(n)))
+    theta = rng.uniform(-0.5, 0.5, n)
+    Phi = rng.normal(size=(50, n))
+    par.update_batch(Phi, Phi @ theta + rng.uniform(-0.1, 0.1, 50), 0.1)
+    for ref in (None, theta, 2 * np.ones(n)):
+        x, r = par.chebyshev_center(ref)
+        xh, rh = par._chebyshev_of(*par.halfspaces(), ref, small_lp=False)
+        np.testing.assert_allclose(x, xh, atol=1e-7)
+        assert abs(r - rh) <= 1e-7
+
+
+def test_bad_reference_raises_and_leaves_the_set():
+    est, theta = _exact_with_strips(3, 30, 9)
+    V = est.vertices
+    for bad in (np.array([np.nan, 0.0, 0.0]), np.zeros(2)):
+        with pytest.raises(ValueError, match="reference"):
+            est.chebyshev_center(bad)
+    np.testing.assert_array_equal(est.vertices, V)
