@@ -34,7 +34,13 @@ Sections:
    the same random strips for n = 2, 4, 6, 8 (cost per strip, interval widths and
    volumes against the exact set, vertices and facets over time, where the
    complexity cap takes over), and the Chebyshev centre over the recursive
-   polytope's facets against the all-strips LP.
+   polytope's facets against the all-strips LP;
+8. the paper's 5 s closed loop (unfalsified control, Chebyshev centres, ideal and
+   20 Hz actuator): the estimator's compute with the recursive exact polytope
+   against the all-strips LP, the falsifications per interval of both runs.
+
+``--section 8`` (repeatable) runs only the sections named; with ``--write-docs``
+it then writes only those sections' tables (``docs/_generated/benchmark_section<N>.md``).
 """
 
 import argparse
@@ -733,6 +739,84 @@ def bench_exact_sets(cases, checkpoints, repeat):
 
 
 # ---------------------------------------------------------------------------
+# 8. the paper's closed loop with the exact recursive polytope
+# ---------------------------------------------------------------------------
+
+
+def _loop_run(make, sc):
+    """One closed-loop run: the result, the estimator's compute (strips fed + centres) and the estimator."""
+    est = make()
+    res = simulate(sc, UnfalsifiedController(est))
+    cc = res.centre_costs
+    compute = float(np.nansum(cc["feed_wall_s"]) + np.nansum(cc["wall_s"]))
+    return res, compute, est
+
+
+def bench_exact_loop(t_final, repeat):
+    """The paper's loop (unfalsified control, Chebyshev centres): exact recursive polytope vs all-strips LP.
+
+    For the ideal actuator and the 20 Hz one: the estimator's compute in the run
+    (the wall time of feeding the strips plus that of the centres, as recorded by
+    the controller), best of ``repeat`` runs for the exact polytope, one run for
+    the LP, interleaved in this process; falsification counts per 0.5 s interval
+    (between load switches) and the tracking error of the two runs compared.
+    """
+    from setmembership import _small_lp
+
+    sec = "8 paper loop, exact polytope"
+    lo, up = physical_prior()
+    makers = {
+        "exact": lambda: sm.ExactPolytopeEstimator.from_box(lo, up, on_inconsistent="status"),
+        "lp": lambda: sm.PolytopeEstimator(sm.Box(lo, up), on_inconsistent="status"),
+    }
+    out = {}
+    for hz in (None, 20):
+        label = "ideal actuator" if hz is None else f"{hz} Hz actuator"
+        sc = paper_scenario(actuator_hz=hz, torque_data="applied", t_final=t_final)
+        for make in makers.values():  # warm-up (compilation)
+            _loop_run(make, paper_scenario(actuator_hz=hz, torque_data="applied", t_final=min(0.2, t_final)))
+        best, res_x, est_x = math.inf, None, None
+        before = dict(_small_lp.counters)
+        for _ in range(repeat):
+            res, compute, est = _loop_run(makers["exact"], sc)
+            if compute < best:
+                best, res_x, est_x = compute, res, est
+        n_small = _small_lp.counters["small_lp"] - before["small_lp"]
+        n_highs = _small_lp.counters["highs"] - before["highs"]
+        res_l, compute_l, _ = _loop_run(makers["lp"], sc)
+        edges = 0.5 * np.arange(0, int(math.ceil(t_final / 0.5)) + 1)
+        fx = np.histogram(res_x.falsification_times, edges)[0]
+        fl = np.histogram(res_l.falsification_times, edges)[0]
+        same = bool(np.array_equal(fx, fl))
+        same_t = bool(np.array_equal(res_x.falsification_times, res_l.falsification_times))
+        dtrack = float(np.abs(res_x.error - res_l.error).max())
+        rms_x = np.degrees(np.sqrt(np.mean(res_x.error ** 2)))
+        rms_l = np.degrees(np.sqrt(np.mean(res_l.error ** 2)))
+        cc = res_x.centre_costs
+        feed, cent = float(np.nansum(cc["feed_wall_s"])), float(np.nansum(cc["wall_s"]))
+        row(sec, f"{t_final:g} s, {label}: estimator compute, exact polytope / all-strips LP",
+            f"{best:.3f} / {compute_l:.3f}", "s",
+            f"exact: strips fed {feed:.3f} s + {len(cc['wall_s'])} centres {cent:.3f} s (best of {repeat}); "
+            f"LP one run")
+        row(sec, f"{t_final:g} s, {label}: all-strips LP / exact polytope, estimator compute",
+            round(compute_l / best, 1), "x", "measured in the same run")
+        row(sec, f"{t_final:g} s, {label}: falsifications per 0.5 s interval equal",
+            "yes" if same else "NO", "",
+            f"exact {fx.tolist()}, LP {fl.tolist()}; same samples: {'yes' if same_t else 'no'}")
+        row(sec, f"{t_final:g} s, {label}: tracking error, exact vs LP run", f"{dtrack:.2g}", "rad",
+            f"largest difference; RMS {rms_x:.4f} / {rms_l:.4f} deg")
+        row(sec, f"{t_final:g} s, {label}: centres by the compiled LP / by HiGHS",
+            f"{n_small} / {n_highs}", "count",
+            f"over {repeat} runs; {est_x.n_vertices} vertices, {est_x.n_facets} facets at the end")
+        out[label] = {"exact": best, "lp": compute_l, "same": same}
+        if t_final == 5.0:
+            target(f"5 s paper loop ({label}): exact polytope's compute <= 0.3 s", f"{best:.3f} s", best <= 0.3)
+            target(f"5 s paper loop ({label}): falsifications per interval as the all-strips LP",
+                   "equal" if same else "different", same)
+    return out
+
+
+# ---------------------------------------------------------------------------
 # report
 # ---------------------------------------------------------------------------
 
@@ -760,10 +844,36 @@ def machine_line(info):
             f"numpy {info['numpy']}, scipy {info['scipy']}, filterpy {info['filterpy']}")
 
 
+def section_table(number):
+    """The rows of one section (its number), as a markdown table."""
+    lines = ["| Benchmark | Value | Unit | Notes |", "|---|---:|---|---|"]
+    for r in ROWS:
+        if r["section"].split()[0] == str(number):
+            lines.append(f"| {r['name']} | {r['value']} | {r['unit']} | {r['note']} |")
+    return "\n".join(lines)
+
+
+#: Sections with a table of their own in docs/_generated/ (included by other pages).
+SECTION_PAGES = (8,)
+
+
+def write_section_docs(info, sections):
+    out = os.path.join(ROOT, "docs", "_generated")
+    os.makedirs(out, exist_ok=True)
+    for number in sections:
+        if number in SECTION_PAGES:
+            path = os.path.join(out, f"benchmark_section{number}.md")
+            with open(path, "w") as fh:
+                fh.write(f"<!-- written by: python benchmarks/run.py --write-docs (section {number}) -->\n\n"
+                         f"Measured on {machine_line(info)}:\n\n{section_table(number)}\n")
+            print(f"written {path}")
+
+
 def write_docs(info):
     """The tables of this run into docs/_generated/ (included by docs/performance.md)."""
     out = os.path.join(ROOT, "docs", "_generated")
     os.makedirs(out, exist_ok=True)
+    write_section_docs(info, SECTION_PAGES)
     head = "<!-- written by: python benchmarks/run.py --write-docs -->\n\n"
     for name, text in (("benchmark_machine.md", f"**Machine of this run:** {machine_line(info)}.\n"),
                        ("benchmark_targets.md", targets_table() + "\n"),
@@ -790,8 +900,11 @@ def main(argv=None):
     parser.add_argument("--json", default=None, help="where to write the JSON results")
     parser.add_argument("--write-docs", action="store_true",
                         help="also write the tables into docs/_generated/ (for docs/performance.md)")
+    parser.add_argument("--section", type=int, action="append", default=None,
+                        help="run only this section (repeatable); with --write-docs, write only its table")
     args = parser.parse_args(argv)
     smoke = args.smoke
+    only = set(args.section) if args.section else None
     t_start = time.perf_counter()
     info = machine()
     if smoke:
@@ -804,6 +917,18 @@ def main(argv=None):
         n_samples, lp_sizes, loop_t, checkpoints, chunk = 5000, (100, 1000, 5000), 5.0, (100, 1000, 5000), 100
         sample_number, sample_rep, warm = 3, 10, 3
         exact_cases, exact_checkpoints = {2: 5000, 4: 5000, 6: 5000, 8: 1000}, (100, 300, 1000, 3000, 5000)
+    if only is not None:
+        if 8 in only:
+            bench_exact_loop(loop_t, 3)
+        unknown = only - {8}
+        if unknown:
+            raise SystemExit(f"--section: only section 8 runs on its own, not {sorted(unknown)}")
+        print_table()
+        if args.write_docs:
+            if smoke:
+                raise SystemExit("--write-docs needs the full sizes (no --smoke)")
+            write_section_docs(info, sorted(only))
+        return 0
     Phi, Y = arm_samples(n_samples)
 
     batch = bench_batch(ns, n_strips, rep)
@@ -815,6 +940,7 @@ def main(argv=None):
     startup = bench_startup(warm, cold=not smoke)
     bench_memory(Phi, Y, checkpoints, chunk)
     bench_exact_sets(exact_cases, exact_checkpoints, 3)
+    bench_exact_loop(loop_t, 3)
 
     if 4 in batch:
         target("<= 40 ns per strip, batch kernel, n = 4", f"{batch[4]:.1f} ns", batch[4] <= 40)
