@@ -160,11 +160,14 @@ def _solve_inplace(Mx, r, n):
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _refine(x, incx, A, b, n, work):
-    # one Newton step on the n facets of a simple vertex: x += A_F^-1 (b_F - A_F x)
+    # one Newton step on the n facets of a simple vertex: x += A_F^-1 (b_F - A_F x); not taken
+    # when every residual is within the rounding of its own evaluation (4 u (|b_f| + |a_f|'|x|)):
+    # the step would then only move x by rounding noise
     W = incx.shape[0]
     Mx = work[0:n * n].reshape((n, n))
     r = work[n * n:n * n + n]
     k = 0
+    settled = True
     for w in range(W):
         word = incx[w]
         while word != _ZERO:
@@ -173,12 +176,16 @@ def _refine(x, incx, A, b, n, work):
             if k >= n:
                 return
             s = b[f]
+            sc = abs(b[f])
             for j in range(n):
                 Mx[k, j] = A[f, j]
                 s -= A[f, j] * x[j]
+                sc += abs(A[f, j] * x[j])
             r[k] = s
+            if abs(s) > 4.0 * _UNIT_ROUNDOFF * sc:
+                settled = False
             k += 1
-    if k != n:
+    if k != n or settled:
         return
     if _solve_inplace(Mx, r, n):
         for j in range(n):
@@ -464,11 +471,28 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
         if cnt < n:
             alive[fslot] = 0
             return REPAIR, nv
-    # vertices per facet, from the set bits (O(k n), not O(k x slots)); counts in zw[W:]
-    F = alive.shape[0]
+    # vertices per facet, counts in zw[W:]: from the set bits (O(k n)), or with the transposed
+    # incidence, the kept vertices of each facet by popcounts over its vertex bit set (the
+    # outside vertices masked out), the on vertices for the new facet, then the new vertices
     for f in range(F):
         zw[W + f] = _ZERO
-    for i in range(k):
+    if use_bits:
+        for q in range(nw):
+            zw[C0 + q] = _ZERO
+        for qo in range(vcap, po):
+            i = idx[qo]
+            zw[C0 + (i >> 6)] |= _bit(i)
+        for f in range(F):
+            if alive[f] != 0:
+                t = 0
+                for q in range(nw):
+                    t += _popcount(zw[R0 + f * VW + q] & ~zw[C0 + q])
+                zw[W + f] = np.uint64(t)
+        zw[W + fslot] = np.uint64(n_kept - pi)
+        first = n_kept
+    else:
+        first = 0
+    for i in range(first, k):
         for w in range(W):
             word = incb[i, w]
             while word != _ZERO:

@@ -246,3 +246,82 @@ def test_property_truth_never_lost(n, seed, spread, edge, log_prior):
     lo, hi = ex.interval_hull()
     plo, phi_ = par.interval_hull()
     assert (plo <= hi).all() and (phi_ >= lo).all()
+
+
+def _pair_loop_only(monkeypatch):
+    """Shrink the cut's scratch to its first W + 64 W words: the edges are then found by the pair loop."""
+    orig = ExactPolytopeEstimator._arrays
+
+    def arrays(self, *args):
+        orig(self, *args)
+        words = self._inc.shape[1]
+        self._zw = np.empty(words + 64 * words, dtype=np.uint64)
+
+    monkeypatch.setattr(ExactPolytopeEstimator, "_arrays", arrays)
+
+
+@pytest.mark.parametrize("n,N,edge,corr", [(2, 300, 0, 0.0), (3, 300, 3, 0.0), (4, 400, 0, 0.0),
+                                           (4, 400, 0, 0.95), (5, 200, 5, 0.0), (6, 150, 0, 0.9)])
+def test_bit_set_edges_are_those_of_the_pair_loop(monkeypatch, n, N, edge, corr):
+    """The transposed-incidence search gives the very same vertices, incidences and facets as testing every pair
+    (random and strongly correlated regressors, noise partly at the bound)."""
+    rng = np.random.default_rng([n, N, edge])
+    theta, Phi, _ = data(rng, n, N, edge=edge)
+    if corr:  # slowly varying regressors, as in a closed loop
+        for k in range(1, N):
+            Phi[k] = corr * Phi[k - 1] + (1 - corr) * Phi[k]
+    v = rng.uniform(-0.1, 0.1, N)
+    if edge:
+        v[::edge] = 0.1
+    y = Phi @ theta + v
+    fast = ExactPolytopeEstimator.from_box(*box(n, 3.0), on_inconsistent="status")
+    codes_fast = [fast.update_batch(Phi[a:a + 50], y[a:a + 50], 0.1) for a in range(0, N, 50)]
+    with monkeypatch.context() as m:
+        _pair_loop_only(m)
+        slow = ExactPolytopeEstimator.from_box(*box(n, 3.0), on_inconsistent="status")
+        assert slow._zw.shape[0] == slow._inc.shape[1] * 65
+        codes_slow = [slow.update_batch(Phi[a:a + 50], y[a:a + 50], 0.1) for a in range(0, N, 50)]
+    for a, b in zip(codes_fast, codes_slow):
+        np.testing.assert_array_equal(a, b)
+    assert fast.counts[Status.UPDATED] > 10
+    np.testing.assert_array_equal(fast.vertices, slow.vertices)
+    np.testing.assert_array_equal(fast._inc[:fast.n_vertices], slow._inc[:slow.n_vertices])
+    np.testing.assert_array_equal(fast.facets[0], slow.facets[0])
+    np.testing.assert_array_equal(fast.facets[1], slow.facets[1])
+
+
+@pytest.mark.parametrize("hz", [None, 20])
+def test_paper_loop_centres_by_the_compiled_lp_decide_like_highs(monkeypatch, hz):
+    """The paper's loop (1 s) with the exact polytope: the certified compiled centres, the same estimator with
+    every centre by HiGHS, and the all-strips LP falsify at the same samples; the compiled solver gave
+    (nearly) every centre."""
+    from setmembership import _small_lp, config
+    from setmembership.control import UnfalsifiedController, physical_prior
+    from setmembership.simulate import paper_scenario, simulate
+
+    lo, up = physical_prior()
+    sc = paper_scenario(actuator_hz=hz, torque_data="applied", t_final=1.0)
+
+    def run(cls):
+        est = cls(Box(lo, up), on_inconsistent="status")
+        return simulate(sc, UnfalsifiedController(est)), est
+
+    small0, highs0 = _small_lp.counters["small_lp"], _small_lp.counters["highs"]
+    res_small, est_small = run(ExactPolytopeEstimator)
+    n_small = _small_lp.counters["small_lp"] - small0
+    n_highs = _small_lp.counters["highs"] - highs0
+    n_centres = res_small.falsification_times.size
+    assert n_centres > 5 and n_small + n_highs == n_centres
+    assert n_highs == est_small.n_centre_fallbacks and n_highs <= max(2, n_centres // 10)
+    with monkeypatch.context() as m:
+        m.setattr(config, "SMALL_LP_PRIMAL_RTOL", -1.0)  # nothing certified: every centre by HiGHS
+        res_highs, est_highs = run(ExactPolytopeEstimator)
+    assert est_highs.n_centre_fallbacks == n_centres
+    res_lp, _ = run(PolytopeEstimator)
+    for res in (res_highs, res_lp):
+        assert res.stable
+        np.testing.assert_array_equal(res_small.falsification_times, res.falsification_times)
+        assert np.abs(res_small.error - res.error).max() < 1e-4
+    # the same LPs over the same facets: the same parameters in the loop, to HiGHS' tolerance
+    # (the all-strips LP poses its LPs over other rows of the set: farther apart, see test_simulate)
+    np.testing.assert_allclose(res_small.theta, res_highs.theta, rtol=1e-6, atol=1e-6)
