@@ -743,8 +743,43 @@ def bench_exact_sets(cases, checkpoints, repeat):
 # ---------------------------------------------------------------------------
 
 
+def _cpu_timed(cls):
+    """``cls`` with the processor time of its ``update``/``update_batch``/``chebyshev_center`` summed in ``cpu_s``.
+
+    Processor time (``time.process_time``) is what the estimator itself costs
+    on a machine shared with other jobs, where the wall time the controller
+    records also holds the waits for a core.
+    """
+    class CpuTimed(cls):
+        cpu_s = 0.0
+
+        def update(self, *args, **kwargs):
+            t0 = time.process_time()
+            try:
+                return super().update(*args, **kwargs)
+            finally:
+                self.cpu_s += time.process_time() - t0
+
+        def update_batch(self, *args, **kwargs):
+            t0 = time.process_time()
+            try:
+                return super().update_batch(*args, **kwargs)
+            finally:
+                self.cpu_s += time.process_time() - t0
+
+        def chebyshev_center(self, *args, **kwargs):
+            t0 = time.process_time()
+            try:
+                return super().chebyshev_center(*args, **kwargs)
+            finally:
+                self.cpu_s += time.process_time() - t0
+
+    CpuTimed.__name__ = cls.__name__
+    return CpuTimed
+
+
 def _loop_run(make, sc):
-    """One closed-loop run: the result, the estimator's compute (strips fed + centres) and the estimator."""
+    """One closed-loop run: the result, the estimator's compute (strips fed + centres, wall) and the estimator."""
     est = make()
     res = simulate(sc, UnfalsifiedController(est))
     cc = res.centre_costs
@@ -765,9 +800,10 @@ def bench_exact_loop(t_final, repeat):
 
     sec = "8 paper loop, exact polytope"
     lo, up = physical_prior()
+    exact_cls, lp_cls = _cpu_timed(sm.ExactPolytopeEstimator), _cpu_timed(sm.PolytopeEstimator)
     makers = {
-        "exact": lambda: sm.ExactPolytopeEstimator.from_box(lo, up, on_inconsistent="status"),
-        "lp": lambda: sm.PolytopeEstimator(sm.Box(lo, up), on_inconsistent="status"),
+        "exact": lambda: exact_cls.from_box(lo, up, on_inconsistent="status"),
+        "lp": lambda: lp_cls(sm.Box(lo, up), on_inconsistent="status"),
     }
     out = {}
     for hz in (None, 20):
@@ -783,7 +819,7 @@ def bench_exact_loop(t_final, repeat):
                 best, res_x, est_x = compute, res, est
         n_small = _small_lp.counters["small_lp"] - before["small_lp"]
         n_highs = _small_lp.counters["highs"] - before["highs"]
-        res_l, compute_l, _ = _loop_run(makers["lp"], sc)
+        res_l, compute_l, est_l = _loop_run(makers["lp"], sc)
         edges = 0.5 * np.arange(0, int(math.ceil(t_final / 0.5)) + 1)
         fx = np.histogram(res_x.falsification_times, edges)[0]
         fl = np.histogram(res_l.falsification_times, edges)[0]
@@ -800,6 +836,9 @@ def bench_exact_loop(t_final, repeat):
             f"LP one run")
         row(sec, f"{t_final:g} s, {label}: all-strips LP / exact polytope, estimator compute",
             round(compute_l / best, 1), "x", "measured in the same run")
+        row(sec, f"{t_final:g} s, {label}: estimator processor time, exact polytope / all-strips LP",
+            f"{est_x.cpu_s:.3f} / {est_l.cpu_s:.3f}", "s",
+            "time.process_time of the estimator's calls (the exact run above), without the waits for a core")
         row(sec, f"{t_final:g} s, {label}: falsifications per 0.5 s interval equal",
             "yes" if same else "NO", "",
             f"exact {fx.tolist()}, LP {fl.tolist()}; same samples: {'yes' if same_t else 'no'}")
@@ -808,7 +847,7 @@ def bench_exact_loop(t_final, repeat):
         row(sec, f"{t_final:g} s, {label}: centres by the compiled LP / by HiGHS",
             f"{n_small} / {n_highs}", "count",
             f"over {repeat} runs; {est_x.n_vertices} vertices, {est_x.n_facets} facets at the end")
-        out[label] = {"exact": best, "lp": compute_l, "same": same}
+        out[label] = {"exact": best, "lp": compute_l, "same": same, "exact_cpu": est_x.cpu_s}
         if t_final == 5.0:
             target(f"5 s paper loop ({label}): exact polytope's compute <= 0.3 s", f"{best:.3f} s", best <= 0.3)
             target(f"5 s paper loop ({label}): falsifications per interval as the all-strips LP",
