@@ -167,8 +167,6 @@ def active_set_lp(G, h, c, z, basis, inb, lam, d, work, max_iter):
         inb[i] = 0
     Q = work[0:p * p].reshape((p, p))
     M = work[p * p:2 * p * p].reshape((p, p))
-    r = work[2 * p * p:2 * p * p + p]
-    y = work[2 * p * p + p:2 * p * p + 2 * p]
     cn = 0.0
     for j in range(p):
         cn = max(cn, abs(c[j]))
@@ -305,12 +303,11 @@ def _vertex(G, h, basis, z, work):
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def certificate(G, h, c, z, basis, nb, lam, out):
-    """The certificate's numbers (see the module notes), written to ``out`` (float64, 6).
+    """The certificate's numbers (see the module notes), written to ``out`` (float64, 5).
 
-    ``out = [primal violation, most negative multiplier / largest, dual residual,
-    duality gap, smallest multiplier / largest, smallest slack of the other rows]``,
-    each relative as in the module notes (the slack relative to
-    ``1 + |h_i| + |g_i|'|z|``).
+    ``out = [primal violation, smallest multiplier / largest, dual residual,
+    duality gap, smallest slack of the rows outside the basis]``, each relative
+    as in the module notes (the slack relative to ``1 + |h_i| + |g_i|'|z|``).
     """
     m, p = G.shape
     viol = -math.inf
@@ -362,8 +359,7 @@ def certificate(G, h, c, z, basis, nb, lam, out):
     out[1] = (low / top) if top > 0.0 else 0.0
     out[2] = res / lsc if lsc > 0.0 else 0.0
     out[3] = abs(obj - dual) / dsc
-    out[4] = (low / top) if top > 0.0 else 0.0
-    out[5] = slack
+    out[4] = slack
 
 
 class SmallLPResult:
@@ -456,22 +452,22 @@ def maximise(c, G, h, z0, max_iter=None):
         zv = z.copy()
         if _vertex(G, h, basis, zv, work) and np.isfinite(zv).all():
             z = zv
-    chk = np.empty(6)
+    chk = np.empty(5)
     certificate(G, h, c, z, basis, nb, lam, chk)
     out = SmallLPResult("optimal", x=z, value=float(c @ z), iterations=it)
     full = np.zeros(m)
     full[basis[:nb]] = lam[:nb]
     out.lam, out.basis = full, basis[:nb].copy()
-    out.checks = {"primal": float(chk[0]), "dual_sign": float(chk[1]), "dual_residual": float(chk[2]),
-                  "gap": float(chk[3]), "min_multiplier": float(chk[4]), "min_other_slack": float(chk[5])}
+    out.checks = {"primal": float(chk[0]), "min_multiplier": float(chk[1]), "dual_residual": float(chk[2]),
+                  "gap": float(chk[3]), "min_other_slack": float(chk[4])}
     out.certified = bool(chk[0] <= config.SMALL_LP_PRIMAL_RTOL and chk[1] >= -config.SMALL_LP_DUAL_RTOL
                          and chk[2] <= config.SMALL_LP_DUAL_RTOL and chk[3] <= config.SMALL_LP_GAP_RTOL)
     if out.certified:
-        if nb == p and chk[4] > config.SMALL_LP_UNIQUE_RTOL:
+        if nb == p and chk[1] > config.SMALL_LP_UNIQUE_RTOL:
             out.unique = True
-        elif nb == p and chk[4] < config.SMALL_LP_ZERO_RTOL and chk[5] > config.SMALL_LP_DEGENERATE_RTOL:
+        elif nb == p and chk[1] < config.SMALL_LP_ZERO_RTOL and chk[4] > config.SMALL_LP_DEGENERATE_RTOL:
             out.unique = False
-        elif nb < p and chk[5] > config.SMALL_LP_DEGENERATE_RTOL:
+        elif nb < p and chk[4] > config.SMALL_LP_DEGENERATE_RTOL:
             out.unique = False  # optimal on a face of dimension p - nb > 0 with no other row near
     return out
 

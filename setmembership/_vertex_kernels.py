@@ -106,15 +106,23 @@ def _ctpop(typingctx, x):
     return x(x), codegen
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
-def _popcount(x):
-    return np.int64(_ctpop(x))
+if numba.config.DISABLE_JIT:
+    # the kernels run as Python (coverage of their source): the same counts in Python
+    def _popcount(x):
+        return int(x).bit_count()
 
+    def _ctz(x):
+        x = int(x)
+        return (x & -x).bit_length() - 1
+else:
+    @numba.njit(cache=True, error_model="numpy", inline="always")
+    def _popcount(x):
+        return np.int64(_ctpop(x))
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
-def _ctz(x):
-    # index of the lowest set bit of a non-zero word
-    return np.int64(trailing_zeros(x))
+    @numba.njit(cache=True, error_model="numpy", inline="always")
+    def _ctz(x):
+        # index of the lowest set bit of a non-zero word
+        return np.int64(trailing_zeros(x))
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
