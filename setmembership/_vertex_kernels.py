@@ -354,8 +354,9 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
         C0 = IN0 + VW
         L0 = C0 + VW
         for f in range(F):
-            for q in range(nw):
-                zw[R0 + f * VW + q] = _ZERO
+            if alive[f] != 0:
+                for q in range(nw):
+                    zw[R0 + f * VW + q] = _ZERO
         for i in range(nv):
             bi = _bit(i)
             qi = i >> 6
@@ -363,6 +364,8 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
                 word = inc[i, w]
                 while word != _ZERO:
                     f = w * 64 + _ctz(word)
+                    if alive[f] == 0:
+                        use_bits = False  # a bit of a free slot: rows not cleared, use the pair loop
                     zw[R0 + f * VW + qi] |= bi
                     word &= word - _ONE
         for q in range(nw):
