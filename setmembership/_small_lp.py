@@ -78,6 +78,7 @@ __all__ = [
     "chebyshev",
     "tiebreak",
     "tiebroken_centre",
+    "centre_kernel",
     "counters",
 ]
 
@@ -362,6 +363,193 @@ def certificate(G, h, c, z, basis, nb, lam, out):
     out[4] = slack
 
 
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _verdict(chk, nb, p, tol):
+    # -1: not certified; 1: certified, unique; 0: certified, not unique; 2: certified, undecided
+    # tol = [primal, dual, gap, unique, zero, degenerate] (config.SMALL_LP_*)
+    if not (chk[0] <= tol[0] and chk[1] >= -tol[1] and chk[2] <= tol[1] and chk[3] <= tol[2]):
+        return -1
+    if nb == p and chk[1] > tol[3]:
+        return 1
+    if nb == p and chk[1] < tol[4] and chk[4] > tol[5]:
+        return 0
+    if nb < p and chk[4] > tol[5]:
+        return 0  # optimal on a face of dimension p - nb > 0 with no other row near
+    return 2
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _solve_certified(G, h, c, z, basis, inb, lam, d, work, chk, max_iter, tol):
+    # active_set_lp, then at an optimum the exact vertex of the basis, the certificate and the verdict
+    code, nb, it = active_set_lp(G, h, c, z, basis, inb, lam, d, work, max_iter)
+    if code != OPTIMAL:
+        return code, nb, it, -1
+    p = G.shape[1]
+    if nb == p:
+        for j in range(p):
+            d[j] = z[j]
+        if _vertex(G, h, basis, d, work):
+            finite = True
+            for j in range(p):
+                if not abs(d[j]) < math.inf:
+                    finite = False
+            if finite:
+                for j in range(p):
+                    z[j] = d[j]
+    certificate(G, h, c, z, basis, nb, lam, chk)
+    return code, nb, it, _verdict(chk, nb, p, tol)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _chebyshev_lp(An, bn, x0, G, h, c, z):
+    # max r s.t. An d + r <= bn - An x0, from d = 0, r = min(bn - An x0)
+    K, n = An.shape
+    rmin = math.inf
+    for i in range(K):
+        t = bn[i]
+        for j in range(n):
+            G[i, j] = An[i, j]
+            t -= An[i, j] * x0[j]
+        G[i, n] = 1.0
+        h[i] = t
+        rmin = min(rmin, t)
+    for j in range(n + 1):
+        c[j] = 0.0
+        z[j] = 0.0
+    c[n] = 1.0
+    z[n] = rmin
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _tiebreak_lp(An, bn, r_min, ref, xs, G, h, c, z):
+    # variables (d, r, t), d = x - ref: max -sum t s.t. An d + r <= bn - An ref, -r <= -r_min,
+    # d - t <= 0, -d - t <= 0; from d = xs - ref, r = max(its radius, r_min), t = |d|
+    K, n = An.shape
+    p = 2 * n + 1
+    for i in range(G.shape[0]):
+        for j in range(p):
+            G[i, j] = 0.0
+    rad = math.inf
+    for i in range(K):
+        t = bn[i]
+        e = 0.0
+        for j in range(n):
+            G[i, j] = An[i, j]
+            t -= An[i, j] * ref[j]
+            e += An[i, j] * (xs[j] - ref[j])
+        G[i, n] = 1.0
+        h[i] = t
+        rad = min(rad, t - e)
+    G[K, n] = -1.0
+    h[K] = -r_min
+    for j in range(n):
+        G[K + 1 + j, j] = 1.0
+        G[K + 1 + j, n + 1 + j] = -1.0
+        G[K + 1 + n + j, j] = -1.0
+        G[K + 1 + n + j, n + 1 + j] = -1.0
+        h[K + 1 + j] = 0.0
+        h[K + 1 + n + j] = 0.0
+    for j in range(p):
+        c[j] = 0.0
+    for j in range(n):
+        c[n + 1 + j] = -1.0
+        z[j] = xs[j] - ref[j]
+        z[n + 1 + j] = abs(z[j])
+    z[n] = max(rad, r_min)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _min_slack(An, bn, x):
+    K, n = An.shape
+    r = math.inf
+    for i in range(K):
+        t = bn[i]
+        for j in range(n):
+            t -= An[i, j] * x[j]
+        r = min(r, t)
+    return r
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def centre_kernel(An, bn, x0, ref, unique_shortcut, fw, iw, inb, tol, tie_rtol, feas_tol, iter_factor, xout):
+    """Both stages of :func:`tiebroken_centre` in one compiled call (scratch ``fw``, ``iw``, ``inb``).
+
+    Returns ``(code, radius)``: code 1 (the unique stage-1 optimum) or 2 (the
+    tie-break's point) with the centre in ``xout``; a negative code is the
+    reason to ask HiGHS (see ``_REASONS``).
+    """
+    K, n = An.shape
+    p1 = n + 1
+    p2 = 2 * n + 1
+    m2 = K + 1 + 2 * n
+    o = 0
+    G1 = fw[o:o + K * p1].reshape((K, p1))
+    o += K * p1
+    h1 = fw[o:o + K]
+    o += K
+    c1 = fw[o:o + p1]
+    z1 = fw[o + p1:o + 2 * p1]
+    lam1 = fw[o + 2 * p1:o + 3 * p1]
+    d1 = fw[o + 3 * p1:o + 4 * p1]
+    o += 4 * p1
+    w1 = fw[o:o + 2 * p1 * p1 + 2 * p1]
+    o += 2 * p1 * p1 + 2 * p1
+    G2 = fw[o:o + m2 * p2].reshape((m2, p2))
+    o += m2 * p2
+    h2 = fw[o:o + m2]
+    o += m2
+    c2 = fw[o:o + p2]
+    z2 = fw[o + p2:o + 2 * p2]
+    lam2 = fw[o + 2 * p2:o + 3 * p2]
+    d2 = fw[o + 3 * p2:o + 4 * p2]
+    o += 4 * p2
+    w2 = fw[o:o + 2 * p2 * p2 + 2 * p2]
+    o += 2 * p2 * p2 + 2 * p2
+    chk = fw[o:o + 5]
+    b1 = iw[0:p1]
+    b2 = iw[p1:p1 + p2]
+    _chebyshev_lp(An, bn, x0, G1, h1, c1, z1)
+    code, nb, it, v = _solve_certified(G1, h1, c1, z1, b1, inb[:K], lam1, d1, w1, chk, iter_factor * (K + p1), tol)
+    if code != OPTIMAL or v < 0:
+        return -1, 0.0
+    for j in range(n):
+        xout[j] = x0[j] + (z1[j] + 0.0)
+    r1 = _min_slack(An, bn, xout)
+    if not r1 > 0.0:
+        return -2, 0.0
+    if unique_shortcut:
+        if v == 2:
+            return -3, 0.0
+        if v == 1:
+            return 1, r1
+    r_min = r1 - tie_rtol * abs(r1)
+    _tiebreak_lp(An, bn, r_min, ref, xout, G2, h2, c2, z2)
+    code, nb, it, v = _solve_certified(G2, h2, c2, z2, b2, inb[:m2], lam2, d2, w2, chk, iter_factor * (m2 + p2), tol)
+    if code != OPTIMAL or v < 0:
+        return -4, 0.0
+    if v != 1:
+        return -5 if v == 0 else -6, 0.0
+    # the tie-break's point (d2 as scratch), kept as in ParallelotopeEstimator._chebyshev_of
+    xmax = 0.0
+    for j in range(n):
+        d2[j] = ref[j] + z2[j] + 0.0
+        xmax = max(xmax, abs(d2[j]))
+    if _min_slack(An, bn, d2[:n]) >= min(r1, 0.0) - feas_tol * (1.0 + xmax):
+        for j in range(n):
+            xout[j] = d2[j]
+    return 2, max(_min_slack(An, bn, xout), 0.0)
+
+
+_REASONS = {-1: "stage 1 not certified", -2: "stage 1 radius not positive", -3: "stage 1 uniqueness undecided",
+            -4: "tie-break not certified", -5: "tie-break optimum not unique",
+            -6: "tie-break uniqueness undecided"}
+
+
+def _tolerances():
+    return np.array([config.SMALL_LP_PRIMAL_RTOL, config.SMALL_LP_DUAL_RTOL, config.SMALL_LP_GAP_RTOL,
+                     config.SMALL_LP_UNIQUE_RTOL, config.SMALL_LP_ZERO_RTOL, config.SMALL_LP_DEGENERATE_RTOL])
+
+
 class SmallLPResult:
     """Outcome of :func:`maximise` / :func:`solve`.
 
@@ -437,7 +625,8 @@ def maximise(c, G, h, z0, max_iter=None):
     lam = np.zeros(p)
     d = np.zeros(p)
     work = np.empty(2 * p * p + 2 * p)
-    code, nb, it = active_set_lp(G, h, c, z, basis, inb, lam, d, work, int(max_iter))
+    chk = np.full(5, np.nan)
+    code, nb, it, verdict = _solve_certified(G, h, c, z, basis, inb, lam, d, work, chk, int(max_iter), _tolerances())
     if code == UNBOUNDED:
         out = SmallLPResult("unbounded", x=z, value=math.inf, iterations=it)
         out.ray = d.copy()
@@ -448,27 +637,14 @@ def maximise(c, G, h, z0, max_iter=None):
         return out
     if code != OPTIMAL:
         return SmallLPResult(_STATUS_NAMES[code], x=z, iterations=it)
-    if nb == p:
-        zv = z.copy()
-        if _vertex(G, h, basis, zv, work) and np.isfinite(zv).all():
-            z = zv
-    chk = np.empty(5)
-    certificate(G, h, c, z, basis, nb, lam, chk)
     out = SmallLPResult("optimal", x=z, value=float(c @ z), iterations=it)
     full = np.zeros(m)
     full[basis[:nb]] = lam[:nb]
     out.lam, out.basis = full, basis[:nb].copy()
     out.checks = {"primal": float(chk[0]), "min_multiplier": float(chk[1]), "dual_residual": float(chk[2]),
                   "gap": float(chk[3]), "min_other_slack": float(chk[4])}
-    out.certified = bool(chk[0] <= config.SMALL_LP_PRIMAL_RTOL and chk[1] >= -config.SMALL_LP_DUAL_RTOL
-                         and chk[2] <= config.SMALL_LP_DUAL_RTOL and chk[3] <= config.SMALL_LP_GAP_RTOL)
-    if out.certified:
-        if nb == p and chk[1] > config.SMALL_LP_UNIQUE_RTOL:
-            out.unique = True
-        elif nb == p and chk[1] < config.SMALL_LP_ZERO_RTOL and chk[4] > config.SMALL_LP_DEGENERATE_RTOL:
-            out.unique = False
-        elif nb < p and chk[4] > config.SMALL_LP_DEGENERATE_RTOL:
-            out.unique = False  # optimal on a face of dimension p - nb > 0 with no other row near
+    out.certified = verdict >= 0
+    out.unique = {1: True, 0: False}.get(int(verdict))
     return out
 
 
@@ -536,20 +712,17 @@ def chebyshev(An, bn, x0):
     radius : float
         :math:`\min_i(\hat b_i - \hat a_i^\top x)`, the radius evaluated at ``x``.
     """
+    An = np.ascontiguousarray(An, dtype=np.float64)
+    bn = np.ascontiguousarray(bn, dtype=np.float64)
+    x0 = np.ascontiguousarray(x0, dtype=np.float64)
     K, n = An.shape
-    bc = bn - An @ x0
-    G = np.empty((K, n + 1))
-    G[:, :n] = An
-    G[:, n] = 1.0
-    c = np.zeros(n + 1)
-    c[n] = 1.0
-    z0 = np.zeros(n + 1)
-    z0[n] = float(bc.min())
-    res = maximise(c, G, bc, z0)
+    G, h, c, z0 = np.empty((K, n + 1)), np.empty(K), np.empty(n + 1), np.empty(n + 1)
+    _chebyshev_lp(An, bn, x0, G, h, c, z0)
+    res = maximise(c, G, h, z0)
     if res.status != "optimal":
         return res, None, math.nan
-    d = res.x[:n] + 0.0
-    return res, x0 + d, float((bc - An @ d).min())
+    x = x0 + (res.x[:n] + 0.0)
+    return res, x, float(_min_slack(An, bn, x))
 
 
 def tiebreak(An, bn, r1, reference, x_start):
@@ -568,23 +741,14 @@ def tiebreak(An, bn, r1, reference, x_start):
     result : SmallLPResult
     x : ndarray or None
     """
+    An = np.ascontiguousarray(An, dtype=np.float64)
+    bn = np.ascontiguousarray(bn, dtype=np.float64)
+    reference = np.ascontiguousarray(reference, dtype=np.float64)
     K, n = An.shape
     r_min = r1 - config.LP_TIE_RTOL * abs(r1)
-    bc = bn - An @ reference
     p = 2 * n + 1
-    G = np.zeros((K + 1 + 2 * n, p))
-    G[:K, :n] = An
-    G[:K, n] = 1.0
-    G[K, n] = -1.0
-    eye = np.eye(n)
-    G[K + 1:K + 1 + n, :n] = eye
-    G[K + 1:K + 1 + n, n + 1:] = -eye
-    G[K + 1 + n:, :n] = -eye
-    G[K + 1 + n:, n + 1:] = -eye
-    h = np.concatenate([bc, [-r_min], np.zeros(2 * n)])
-    c = np.r_[np.zeros(n + 1), -np.ones(n)]
-    d0 = x_start - reference
-    z0 = np.r_[d0, max(float((bc - An @ d0).min()), r_min), np.abs(d0)]
+    G, h, c, z0 = np.empty((K + 1 + 2 * n, p)), np.empty(K + 1 + 2 * n), np.empty(p), np.empty(p)
+    _tiebreak_lp(An, bn, r_min, reference, np.ascontiguousarray(x_start, dtype=np.float64), G, h, c, z0)
     res = maximise(c, G, h, z0)
     if res.status != "optimal":
         return res, None
@@ -600,6 +764,8 @@ def _give_up(reason):
 def tiebroken_centre(An, bn, x0, reference, unique_shortcut=True):
     r"""The tie-broken Chebyshev centre by this solver, or ``None`` when it cannot certify it.
 
+    Both stages run in one compiled call (:func:`centre_kernel`, the same
+    builders, solver and certificate as :func:`chebyshev` and :func:`tiebreak`).
     Stage 1 is :func:`chebyshev` around ``x0``. With ``unique_shortcut`` a
     certified unique optimum is the answer (as
     ``ExactPolytopeEstimator._unique_chebyshev`` does with HiGHS). Otherwise,
@@ -622,24 +788,19 @@ def tiebroken_centre(An, bn, x0, reference, unique_shortcut=True):
         ``radius`` as the HiGHS path gives it: the evaluated radius at ``x``,
         clipped at 0 for the tie-broken point.
     """
-    res1, x1, r1 = chebyshev(An, bn, x0)
-    if res1.status != "optimal" or not res1.certified:
-        return _give_up("stage 1 not certified")
-    if not r1 > 0.0:
-        return _give_up("stage 1 radius not positive")
-    if unique_shortcut:
-        if res1.unique is None:
-            return _give_up("stage 1 uniqueness undecided")
-        if res1.unique:
-            counters["small_lp"] += 1
-            return x1, r1
-    res2, x2 = tiebreak(An, bn, r1, reference, x1)
-    if res2.status != "optimal" or not res2.certified:
-        return _give_up("tie-break not certified")
-    if not res2.unique:
-        return _give_up("tie-break optimum not unique" if res2.unique is False else "tie-break uniqueness undecided")
-    x = x1
-    if float((bn - An @ x2).min()) >= min(r1, 0.0) - config.LP_FEASIBILITY_TOL * (1 + np.abs(x2).max()):
-        x = x2
+    An = np.ascontiguousarray(An, dtype=np.float64)
+    bn = np.ascontiguousarray(bn, dtype=np.float64)
+    K, n = An.shape
+    p1, p2, m2 = n + 1, 2 * n + 1, K + 1 + 2 * n
+    fw = np.empty(K * p1 + K + 4 * p1 + 2 * p1 * p1 + 2 * p1 + m2 * p2 + m2 + 4 * p2 + 2 * p2 * p2 + 2 * p2 + 5)
+    iw = np.empty(p1 + p2, dtype=np.int64)
+    inb = np.empty(m2, dtype=np.uint8)
+    x = np.empty(n)
+    code, radius = centre_kernel(An, bn, np.ascontiguousarray(x0, dtype=np.float64),
+                                 np.ascontiguousarray(reference, dtype=np.float64), bool(unique_shortcut), fw, iw,
+                                 inb, _tolerances(), float(config.LP_TIE_RTOL), float(config.LP_FEASIBILITY_TOL),
+                                 int(config.SMALL_LP_MAX_ITER_FACTOR), x)
+    if code < 0:
+        return _give_up(_REASONS[int(code)])
     counters["small_lp"] += 1
-    return x, max(float((bn - An @ x).min()), 0.0)
+    return x, float(radius)

@@ -212,3 +212,31 @@ def test_bad_reference_raises_and_leaves_the_set():
         with pytest.raises(ValueError, match="reference"):
             est.chebyshev_center(bad)
     np.testing.assert_array_equal(est.vertices, V)
+
+
+@pytest.mark.parametrize("n,N,seed", [(2, 30, 10), (3, 60, 11), (4, 300, 12), (6, 80, 13)])
+def test_compiled_centre_is_the_composition_of_the_two_lps(n, N, seed):
+    """centre_kernel (both stages in one call) against chebyshev() then tiebreak() and the same decisions."""
+    est, theta = _exact_with_strips(n, N, seed)
+    A, b = est.facets
+    nr = row_norms(A)
+    An, bn = A / nr[:, None], b / nr
+    x0 = est.center
+    for ref in (theta, theta + 1.0, x0):
+        res1, x1, r1 = _small_lp.chebyshev(An, bn, x0)
+        assert res1.certified and r1 > 0
+        for shortcut in (True, False):
+            out = _small_lp.tiebroken_centre(An, bn, x0, ref, unique_shortcut=shortcut)
+            if shortcut and res1.unique:
+                expected = x1
+            else:
+                if shortcut and res1.unique is None:
+                    assert out is None
+                    continue
+                res2, x2 = _small_lp.tiebreak(An, bn, r1, ref, x1)
+                if not (res2.certified and res2.unique):
+                    assert out is None
+                    continue
+                expected = x2 if (bn - An @ x2).min() >= min(r1, 0.0) - 1e-9 * (1 + np.abs(x2).max()) else x1
+            assert out is not None
+            np.testing.assert_allclose(out[0], expected, rtol=0, atol=1e-12 * (1 + np.abs(expected).max()))
