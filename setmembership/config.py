@@ -205,3 +205,14 @@ EXACT_MAX_VERTICES = 4000
 
 #: Exact recursive polytope: default number of facet slots (rounded up to a multiple of 64).
 EXACT_MAX_FACETS = 512
+
+#: Unfalsified control with ``auto_reset``: when a strip empties the set and the
+#: estimator restarts from its prior (a load jump found from the data alone), the
+#: restarted set takes the offending sample and then re-applies up to this many
+#: of the most recent samples, newest first, stopping at the first one that is
+#: inconsistent with it (that sample predates the jump) and never before the last
+#: reset or restart. The samples between the jump and its detection are thus not
+#: lost. 0: no re-application (the restarted set starts from the offending sample).
+AUTO_RESET_REPLAY_SAMPLES = 100
+
+__all__ += ["AUTO_RESET_REPLAY_SAMPLES"]

@@ -562,6 +562,7 @@ class _ControllerSettings(NamedTuple):
     always_switch: bool           # switching == "every-sample"
     delay_k: int                  # computation delay (samples, >= 1)
     auto_reset: bool              # restart the ellipsoid when its set becomes empty
+    replay_k: int                 # ... and re-apply up to this many recent samples (newest first)
     recentre: bool                # ellipsoid restart: ball around theta instead of the prior
     reset_k: np.ndarray           # (R,) int64 samples of the commanded estimator resets
     clip_lo: np.ndarray           # (p,) prior box: centres are clipped to [clip_lo, clip_hi]
@@ -664,7 +665,7 @@ def _controller_setup(controller, scenario):
     n, p = int(plant.n_dof), int(plant.n_params)
     settings = dict(mode=_MODE_FIXED, torque_code=_TORQUE_CODE[scenario.torque_data], lam=20.0,
                     dbar=np.ones(n), fals_tol=0.0, always_switch=False, delay_k=1, auto_reset=False,
-                    recentre=False, reset_k=np.zeros(0, dtype=np.int64), clip_lo=np.full(p, -np.inf),
+                    replay_k=0, recentre=False, reset_k=np.zeros(0, dtype=np.int64), clip_lo=np.full(p, -np.inf),
                     clip_hi=np.full(p, np.inf), fallback_theta=np.zeros(p), flops_updated=0.0,
                     flops_noinfo=0.0, sl_lam=np.ones(n), sl_kd=np.ones(n), sl_gamma=np.ones(p))
     unf = None
@@ -681,6 +682,7 @@ def _controller_setup(controller, scenario):
         settings.update(lam=unf.lam, dbar=unf.dbar, fals_tol=unf.falsification_tol,
                         delay_k=max(1, int(math.ceil(unf.delay / scenario.sample_time - 1e-9))),
                         always_switch=unf.switching == "every-sample", auto_reset=unf.auto_reset,
+                        replay_k=unf.replay_samples,
                         clip_lo=unf.prior_lower, clip_hi=unf.prior_upper, fallback_theta=unf.fallback_theta(),
                         flops_updated=ellipsoid_update_flops(p, True), flops_noinfo=ellipsoid_update_flops(p, False))
         if scenario.reset_on_switch:
@@ -763,6 +765,82 @@ def _restart_ellipsoid(c, ud, aux, prior_c, prior_ud, recentre, theta, lo, hi):
 
 
 @numba.njit(cache=True)
+def _restart_and_replay(k, row, ts, PHI, YD, dbar, c, ud, aux, work, drift, prior_c, prior_ud, recentre, theta, lo,
+                        hi, method, tighten, inflation, replay_k, f, incons_log, status_row):
+    """Automatic restart at row ``row`` of sample ``k`` (its strip missed the set), with re-application.
+
+    The ellipsoid goes back to its prior (:func:`_restart_ellipsoid`) and takes
+
+    1. (with a drift bound, the sample's drift step, as every sample has) the
+       offending strip (status ``RESET``, or ``INCONSISTENT`` if it misses
+       the prior too), then the other rows of sample ``k`` in order (an
+       inconsistent one is skipped and logged);
+    2. samples ``k - 1, k - 2, ...`` (at most ``replay_k``, none taken before
+       the last reset or restart: :func:`~setmembership.control.switching.replay_allowed`),
+       each as a whole (:func:`~setmembership.kernels.ud_update_rows` with
+       rollback; with a drift bound its drift step first,
+       :func:`~setmembership.kernels.ud_update_rows_drift`: going back in time
+       the parameter moves within the same symmetric bound), stopping at the
+       first sample that is inconsistent with the restarted set: that sample
+       predates the jump, and so do the older ones.
+
+    Not inlined: it runs at restarts only, and allocates its status scratch
+    there. Writes ``status_row`` (sample ``k``), sets ``f.replay_from`` to
+    ``k ts``. Returns the numbers of strips that changed the ellipsoid and of
+    those that did not (for the flop count).
+    """
+    t = k * ts
+    n = PHI.shape[1]
+    _restart_ellipsoid(c, ud, aux, prior_c, prior_ud, recentre, theta, lo, hi)
+    drifting = False
+    for j in range(drift.shape[0]):
+        if drift[j] > 0.0:
+            drifting = True
+    if drifting:  # the sample's drift step, as in the loop (and in the estimator's update_batch)
+        kernels.ud_predict_box(ud, drift, method, inflation, work)
+    n_upd = 0
+    n_noinfo = 0
+    phi = PHI[k]
+    y = YD[k]
+    st = kernels.ud_update(c, ud, aux, phi[row], y[row], dbar[row], method, tighten, inflation, work)
+    status_row[row] = kernels.RESET if st != kernels.INCONSISTENT else kernels.INCONSISTENT
+    if st != kernels.INCONSISTENT:
+        n_upd += 1
+    else:
+        n_noinfo += 1
+    for i in range(n):
+        if i == row:
+            continue
+        st = kernels.ud_update(c, ud, aux, phi[i], y[i], dbar[i], method, tighten, inflation, work)
+        status_row[i] = st
+        if st == kernels.INCONSISTENT:
+            sw.log_inconsistent(f, incons_log, t)
+        if st == kernels.UPDATED:
+            n_upd += 1
+        else:
+            n_noinfo += 1
+    stats = np.empty(n, dtype=np.int8)
+    j = k - 1
+    while j >= 0 and j >= k - replay_k and sw.replay_allowed(f, j * ts):
+        if drifting:
+            stop = kernels.ud_update_rows_drift(c, ud, aux, PHI[j], YD[j], dbar, drift, n, 0, method, tighten,
+                                                inflation, True, True, stats, work)
+        else:
+            stop = kernels.ud_update_rows(c, ud, aux, PHI[j], YD[j], dbar, method, tighten, inflation, True, True,
+                                          stats, work)
+        if stop >= 0:
+            break
+        for i in range(n):
+            if stats[i] == kernels.UPDATED:
+                n_upd += 1
+            else:
+                n_noinfo += 1
+        j -= 1
+    f.replay_from = t
+    return n_upd, n_noinfo
+
+
+@numba.njit(cache=True)
 def _begin_sample(k, t, mode, switch_k, segment, reset_k, next_reset, recentre, clip_lo, clip_hi,
                   ell_c, ell_ud, ell_aux, prior_c, prior_ud, theta, pending_theta, f, reset_log):
     """Start of sample ``k``: true-parameter switch, commanded reset, due centre (both loops).
@@ -785,14 +863,16 @@ def _begin_sample(k, t, mode, switch_k, segment, reset_k, next_reset, recentre, 
 
 
 @numba.njit(cache=True, inline="always")
-def _data_step(k, ts, phi, y, opts, dbar, clip_lo, clip_hi, fallback, ell_c, ell_ud, ell_aux, ell_work, ell_drift,
+def _data_step(k, ts, PHI, YD, opts, dbar, clip_lo, clip_hi, fallback, ell_c, ell_ud, ell_aux, ell_work, ell_drift,
                prior_c, prior_ud, theta, pending_theta, f, fals_log, incons_log, centre_log, status_row, flops_rec):
-    """The estimator and the switching rule on sample ``k`` (time ``k ts``), strips ``(phi, y)`` (both loops).
+    """The estimator and the switching rule on sample ``k`` (time ``k ts``), strips ``(PHI[k], YD[k])`` (both loops).
 
     ``opts`` is the tuple of scalars ``(mode, fals_tol, always_switch, delay_k,
     auto_reset, recentre, flops_updated, flops_noinfo, method, tighten,
-    inflation)`` (:func:`_step_options`): scalars travel in one tuple, which
-    keeps the arguments below numba's limit for inlining.
+    inflation, replay_k)`` (:func:`_step_options`): scalars travel in one tuple, which
+    keeps the arguments below numba's limit for inlining. ``PHI`` and ``YD``
+    are the recorded regressors and torque data of all samples up to ``k``
+    (an automatic restart re-applies recent ones, :func:`_restart_and_replay`).
 
     Falsification test; in ellipsoid mode the Fogel-Huang updates (none while
     frozen after an empty set: statuses stay -1) and the whole switching
@@ -806,10 +886,12 @@ def _data_step(k, ts, phi, y, opts, dbar, clip_lo, clip_hi, fallback, ell_c, ell
         mode), else ``switching.NOTHING``.
     """
     mode, fals_tol, always_switch, delay_k, auto_reset, recentre, flops_updated, flops_noinfo, method, tighten, \
-        inflation = opts
+        inflation, replay_k = opts
     if mode != _MODE_EXTERNAL and mode != _MODE_ELLIPSOID:
         return False, sw.NOTHING
     t = k * ts
+    phi = PHI[k]
+    y = YD[k]
     fals = sw.sample_falsified(theta, f, phi, y, dbar, fals_tol)
     if mode == _MODE_EXTERNAL:
         if sw.wants_centre(f, fals, always_switch):
@@ -827,10 +909,14 @@ def _data_step(k, ts, phi, y, opts, dbar, clip_lo, clip_hi, fallback, ell_c, ell
                 empty_now = True
                 sw.log_inconsistent(f, incons_log, t)
                 if auto_reset:
-                    _restart_ellipsoid(ell_c, ell_ud, ell_aux, prior_c, prior_ud, recentre, theta, clip_lo, clip_hi)
-                    st2 = kernels.ud_update(ell_c, ell_ud, ell_aux, phi[i], y[i], dbar[i], method, tighten,
-                                            inflation, ell_work)
-                    st = kernels.RESET if st2 != kernels.INCONSISTENT else kernels.INCONSISTENT
+                    # restart from the prior with this sample (offending strip first), then the
+                    # most recent samples newest first: the rest of this sample's rows are done
+                    n_upd, n_noinfo = _restart_and_replay(k, i, ts, PHI, YD, dbar, ell_c, ell_ud, ell_aux,
+                                                          ell_work, ell_drift, prior_c, prior_ud, recentre,
+                                                          theta, clip_lo, clip_hi, method, tighten, inflation,
+                                                          replay_k, f, incons_log, status_row)
+                    fl += n_upd * flops_updated + n_noinfo * flops_noinfo
+                    break
             status_row[i] = st
             if st == kernels.UPDATED or st == kernels.RESET:
                 fl += flops_updated
@@ -859,13 +945,13 @@ def _begin_sample_py(k, sc, ctrl, ell, sws, ls):
 def _step_options(ctrl, ell):
     """The scalar settings of :func:`_data_step`, as one tuple."""
     return (ctrl.mode, ctrl.fals_tol, ctrl.always_switch, ctrl.delay_k, ctrl.auto_reset, ctrl.recentre,
-            ctrl.flops_updated, ctrl.flops_noinfo, ell.method, ell.tighten, ell.inflation)
+            ctrl.flops_updated, ctrl.flops_noinfo, ell.method, ell.tighten, ell.inflation, ctrl.replay_k)
 
 
 @numba.njit(cache=True)
-def _data_step_py(k, phi, y, sc, ctrl, ell, sws, status_row, flops_rec):
+def _data_step_py(k, PHI, YD, sc, ctrl, ell, sws, status_row, flops_rec):
     """:func:`_data_step` on the bundles (for the loop with Python around the dynamics)."""
-    return _data_step(k, sc.ts, phi, y, _step_options(ctrl, ell), ctrl.dbar, ctrl.clip_lo, ctrl.clip_hi,
+    return _data_step(k, sc.ts, PHI, YD, _step_options(ctrl, ell), ctrl.dbar, ctrl.clip_lo, ctrl.clip_hi,
                       ctrl.fallback_theta, ell.c, ell.ud, ell.aux, ell.work, ell.drift, ell.prior_c, ell.prior_ud,
                       sws.theta,
                       sws.pending_theta, sws.flags[0], sws.fals_log, sws.incons_log, sws.centre_log, status_row,
@@ -1112,7 +1198,7 @@ def _run_kernel(k, sc, ctrl, ell, sws, ls, rec):
             THTRUE[k, j] = th_true[j]
         act = sw.NOTHING
         if unfalsified:
-            fals, act = _data_step(k, ts, phi, y, opts, dbar, clip_lo, clip_hi, fallback, ell_c, ell_ud, ell_aux,
+            fals, act = _data_step(k, ts, PHI, YD, opts, dbar, clip_lo, clip_hi, fallback, ell_c, ell_ud, ell_aux,
                                    ell_work, ell_drift, prior_c, prior_ud, theta, pending_theta, f, fals_log,
                                    incons_log, centre_log, ST[k], FLOPS)
             FALS[k] = fals
@@ -1216,7 +1302,7 @@ def _run_python(k, sc, ctrl, ell, sws, ls, rec, plant, dyn_cache):
         rec.q[k], rec.qd[k], rec.qdd[k], rec.q_des[k] = q, qd, qdd, qdes
         rec.u_commanded[k], rec.u_applied[k], rec.disturbance[k], rec.torque_data[k] = u, ua, tj - ua, y
         rec.theta[k], rec.theta_true[k] = theta, th_true
-        fals, act = _data_step_py(k, rec.phi[k], y, sc, ctrl, ell, sws, rec.status[k], rec.flops)
+        fals, act = _data_step_py(k, rec.phi, rec.torque_data, sc, ctrl, ell, sws, rec.status[k], rec.flops)
         rec.falsified[k] = fals
         if slotine:
             theta += ts * thdot

@@ -46,7 +46,7 @@ from .. import config
 
 __all__ = ["SwitchState", "new_switch_state", "grow_switch_state", "begin_sample", "is_falsified",
            "sample_falsified", "wants_centre", "start_centre", "log_inconsistent", "enter_fallback",
-           "after_data", "accept_centre", "reset_event", "NOTHING", "NEED_CENTRE", "FALLBACK",
+           "after_data", "accept_centre", "reset_event", "replay_allowed", "NOTHING", "NEED_CENTRE", "FALLBACK",
            "CENTRE_COLUMNS", "FLAGS_DTYPE"]
 
 #: :func:`after_data` result: nothing to do.
@@ -72,6 +72,8 @@ FLAGS_DTYPE = np.dtype([
     ("n_incons", np.int64),     # ... of incons_log
     ("n_reset", np.int64),      # ... of reset_log
     ("n_centre", np.int64),     # ... of centre_log
+    ("replay_from", np.float64),  # time (s) of the last reset or restart: an automatic restart
+                                  # re-applies recent samples only from here on (see replay_start)
 ], align=True)
 
 
@@ -389,8 +391,36 @@ def accept_centre(pending_theta, f, centre_log, t, c, lower, upper, due, flops, 
 
 
 @numba.njit(cache=True, inline="always")
+def replay_allowed(f, t_sample):
+    """Whether an automatic restart may re-apply the sample taken at ``t_sample``.
+
+    After an automatic restart (``auto_reset``: a strip emptied the set, the
+    estimator went back to its prior and took the offending strip), the most
+    recent samples are re-applied, newest first: the samples between a load
+    jump and its detection belong to the new load. Only samples taken since the
+    last reset or restart (``f.replay_from``) qualify: older ones were
+    discarded on purpose or belong to an earlier load.
+
+    Parameters
+    ----------
+    f : FLAGS_DTYPE record
+        ``SwitchState.f[0]``.
+    t_sample : float
+        Time of the candidate sample (s).
+
+    Returns
+    -------
+    bool
+    """
+    return t_sample >= f.replay_from - config.DUE_TIME_TOL
+
+
+@numba.njit(cache=True, inline="always")
 def reset_event(f, reset_log, t):
     """A commanded reset at ``t`` (the estimator's data were discarded): unfreeze, log it.
+
+    The samples before ``t`` are no longer re-applied by an automatic restart
+    (``f.replay_from = t``, see :func:`replay_allowed`).
 
     Parameters
     ----------
@@ -402,6 +432,7 @@ def reset_event(f, reset_log, t):
         Time of the reset.
     """
     f.frozen = False
+    f.replay_from = t
     n = f.n_reset
     reset_log[n] = t
     f.n_reset = n + 1

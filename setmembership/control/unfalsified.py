@@ -168,8 +168,10 @@ class UnfalsifiedController:
         While a computation is pending, further falsifications start no new one.
     auto_reset : bool
         When a strip misses the set: ``False`` (default) skip the strip and keep
-        the set; ``True`` reset the estimator to its prior and apply the strip
-        there. Either way the event is recorded in :attr:`inconsistent_times`.
+        the set; ``True`` restart the estimator from its prior with the
+        offending sample and re-apply the most recent samples (see
+        ``replay_samples``). Either way the event is recorded in
+        :attr:`inconsistent_times`.
     switching : str
         One of :data:`SWITCHING_RULES`.
     centre : str
@@ -200,6 +202,10 @@ class UnfalsifiedController:
     plant : MechanicalPlant, optional
         The plant whose regressor gives the strips and the computed torque
         :math:`Y(q, \\dot q, v)\\theta` (default: Tsao and Safonov's two-link arm).
+    replay_samples : int
+        With ``auto_reset``: after a restart, re-apply up to this many of the
+        most recent samples, newest first (default
+        :data:`config.AUTO_RESET_REPLAY_SAMPLES`; 0: none). See Notes.
 
     Attributes
     ----------
@@ -238,7 +244,31 @@ class UnfalsifiedController:
     without ``auto_reset``, skips the offending strip, gives the estimator no
     more data and suspends switching (:attr:`frozen`) until the next reset;
     with ``auto_reset``, restarts the estimator from the offending sample and
-    goes on switching. A computed-torque law with a fixed, physical parameter
+    goes on switching.
+
+    **Restart with re-application** (``auto_reset``). A load jump at sample
+    :math:`k_j` is found only at the first sample :math:`k_d \\ge k_j` whose
+    strips miss the old set; samples :math:`k_j, \\dots, k_d - 1` belong to
+    the new load but were spent shrinking the old set. The restarted set
+    therefore takes, in order, the offending strip, the other strips of
+    sample :math:`k_d`, then samples :math:`k_d - 1, k_d - 2, \\dots` as
+    wholes (at most ``replay_samples``, none from before the last reset or
+    restart), stopping at the first sample inconsistent with it,
+
+    .. math::
+
+        \\Theta_0 \\cap S_{k_d} \\cap S_{k_d - 1} \\cap \\dots \\cap S_{k_d - r},
+        \\qquad S_{k_d - r - 1} \\cap (\\cdot) = \\emptyset ,
+
+    where :math:`S_k` is the intersection of the strips of sample :math:`k`:
+    that sample predates the jump (a pre-jump sample that happens to be
+    consistent with the restarted set is taken too; the first one that is not
+    ends the search). With a drift bound each re-applied sample is preceded by
+    its drift step (the parameter moves within the same symmetric bound going
+    back in time). The compiled loop of :func:`setmembership.simulate.simulate`
+    and :meth:`feed` make the same decisions.
+
+    A computed-torque law with a fixed, physical parameter
     is a PD-plus-feedforward controller; underestimated inertias only lower its
     gains, which is why the default fallback is the prior's smallest-inertia
     point.
@@ -248,7 +278,7 @@ class UnfalsifiedController:
                  delay=config.DEFAULT_COMPUTATION_DELAY, auto_reset=False,
                  switching="falsification", centre="auto", prior_box=None,
                  falsification_tol=config.FALSIFICATION_TOL, ellipsoid_reset="recentre", theta_fallback=None,
-                 plant=None):
+                 plant=None, replay_samples=config.AUTO_RESET_REPLAY_SAMPLES):
         for attr in _ESTIMATOR_MEMBERS:
             if not hasattr(estimator, attr):
                 raise ValueError(f"estimator must have '{attr}' (the estimator protocol, "
@@ -275,6 +305,12 @@ class UnfalsifiedController:
             raise ValueError(f"delay must be finite and >= 0, got {delay}")
         self.delay = delay
         self.auto_reset = bool(auto_reset)
+        replay = np.asarray(replay_samples)
+        if replay.ndim != 0 or not np.isreal(replay) or not (replay >= 0) or int(replay) != replay:
+            raise ValueError(f"replay_samples must be an integer >= 0, got {replay_samples!r}")
+        self.replay_samples = int(replay)
+        # auto_reset: the strips of the most recent samples (Phi, y, bounds, times), for the restarts
+        self._history = None
         if switching not in SWITCHING_RULES:
             raise ValueError(f"switching must be one of {SWITCHING_RULES}, got {switching!r}")
         self.switching = switching
@@ -399,6 +435,7 @@ class UnfalsifiedController:
     def restart(self):
         """Back to the initial state: ``theta0`` in the loop, estimator reset, records cleared."""
         self.state = sw.new_switch_state(self.theta0, self.state.incons_log.shape[0])
+        self._history = None
         self._reset_estimator()
 
     def reset(self, t=None):
@@ -538,9 +575,17 @@ class UnfalsifiedController:
             Status of each row: an inconsistent row is ``Status.INCONSISTENT``
             (skipped) or, with ``auto_reset``, ``Status.RESET``; the empty sets
             are logged in :attr:`inconsistent_times`.
+
+        Notes
+        -----
+        Rows with the same time are one sample. With ``auto_reset`` an
+        inconsistent row restarts the estimator with its sample and re-applies
+        the most recent samples (this call's and the previous calls', see the
+        class Notes), as the compiled loop does.
         """
         Phi = np.ascontiguousarray(Phi, dtype=float)
         y = np.ascontiguousarray(y, dtype=float)
+        times = np.ascontiguousarray(np.resize(np.asarray(times, dtype=float), Phi.shape[0]))
         m = Phi.shape[0]
         self.state = sw.grow_switch_state(self.state, m)
         bounds = np.ascontiguousarray(np.resize(self.dbar, m))
@@ -556,8 +601,11 @@ class UnfalsifiedController:
                 if j > i:
                     statuses[i:j] = np.asarray(est.update_batch(Phi[i:j], y[i:j], bounds[i:j]),
                                                dtype=np.int8)
-                statuses[j] = self._handle_inconsistent_row(Phi[j], y[j], bounds[j], times[j])
-                i = j + 1
+                if self.auto_reset:
+                    i = self._restart_and_replay(Phi, y, bounds, times, j, statuses)
+                else:
+                    statuses[j] = self._handle_inconsistent_row(Phi[j], y[j], bounds[j], times[j])
+                    i = j + 1
                 continue
             bad = np.flatnonzero((st == _INCONSISTENT) | (st == _RESET))
             if self.auto_reset:
@@ -567,14 +615,102 @@ class UnfalsifiedController:
                     statuses[i:j] = st[: j - i]
                     for r in bad[bad < j - i]:
                         sw.log_inconsistent(self.state.flags[0], self.state.incons_log, float(times[i + r]))
-                    statuses[j] = self._handle_inconsistent_row(Phi[j], y[j], bounds[j], times[j])
-                    i = j + 1
+                    i = self._restart_and_replay(Phi, y, bounds, times, j, statuses)
                     continue
             statuses[i:] = st
             for r in bad:
                 sw.log_inconsistent(self.state.flags[0], self.state.incons_log, float(times[i + r]))
             break
+        if self.auto_reset:
+            self._remember(Phi, y, bounds, times)
         return statuses
+
+    # ------------------------------------------------ restart with re-application
+    def _remember(self, Phi, y, bounds, times):
+        """Keep the strips of the last ``replay_samples`` samples (plus this call's) for the restarts."""
+        h = self._history
+        if h is not None:
+            Phi, y, bounds, times = (np.concatenate([a, b]) for a, b in zip(h, (Phi, y, bounds, times)))
+        keep = self.replay_samples
+        if keep == 0 or times.shape[0] == 0:
+            self._history = None
+            return
+        starts = np.flatnonzero(np.r_[True, times[1:] != times[:-1]])  # first row of each sample
+        first = int(starts[-keep]) if starts.shape[0] > keep else 0
+        self._history = tuple(np.ascontiguousarray(a[first:]) for a in (Phi, y, bounds, times))
+
+    def _sample_kw(self, rows):
+        # an estimator with a drift option: one drift step before the sample's rows (as the compiled loop)
+        return {"rows_per_sample": rows} if getattr(self.estimator, "drift", None) is not None else {}
+
+    def _apply_sample(self, Phi, y, bounds):
+        """Apply one sample's strips if none of them misses the set (tried on a copy first); whether applied."""
+        trial = self.estimator.copy()
+        try:
+            st = np.asarray(trial.update_batch(Phi, y, bounds, **self._sample_kw(Phi.shape[0])))
+        except InconsistentDataError:
+            return False
+        if ((st == _INCONSISTENT) | (st == _RESET)).any():
+            return False
+        self.estimator.update_batch(Phi, y, bounds, **self._sample_kw(Phi.shape[0]))
+        return True
+
+    def _restart_and_replay(self, Phi, y, bounds, times, j, statuses):
+        """``auto_reset``: row ``j`` missed the set; restart with its sample, re-apply recent samples.
+
+        The same steps as the compiled loop
+        (:func:`setmembership.simulate._restart_and_replay`): the estimator
+        restarts (:meth:`_reset_estimator`); the offending row, then the
+        other rows of its sample, are applied (``statuses`` of those rows are
+        written: ``RESET`` for row ``j``); then the previous samples, newest
+        first, each as a whole, at most ``replay_samples``, none from before
+        the last reset or restart, stopping at the first one that misses the
+        set. Returns the index of the first row after the sample.
+        """
+        m = Phi.shape[0]
+        tj = times[j]
+        a = j
+        while a > 0 and times[a - 1] == tj:
+            a -= 1
+        b = j + 1
+        while b < m and times[b] == tj:
+            b += 1
+        f = self.state.flags[0]
+        sw.log_inconsistent(f, self.state.incons_log, float(tj))
+        self._reset_estimator()
+        order = [j] + [r for r in range(a, b) if r != j]
+        try:
+            st = np.asarray(self.estimator.update_batch(Phi[order], y[order], bounds[order],
+                                                        **self._sample_kw(len(order))), dtype=np.int8)
+        except InconsistentDataError:  # a "raise" estimator: apply the rows one by one, skipping misses
+            st = np.empty(len(order), dtype=np.int8)
+            for r, row in enumerate(order):
+                try:
+                    st[r] = int(self.estimator.update(Phi[row], float(y[row]), float(bounds[row])))
+                except InconsistentDataError:
+                    st[r] = _INCONSISTENT
+        for r, row in enumerate(order):
+            code = int(st[r])
+            if r == 0:
+                code = _RESET if code != _INCONSISTENT else _INCONSISTENT
+            elif code == _INCONSISTENT:
+                sw.log_inconsistent(f, self.state.incons_log, float(tj))
+            statuses[row] = code
+        if self.replay_samples > 0:
+            h = self._history
+            parts = [(Phi[:a], y[:a], bounds[:a], times[:a])] if h is None else \
+                [h, (Phi[:a], y[:a], bounds[:a], times[:a])]
+            hP, hy, hb, ht = (np.concatenate([p[i] for p in parts]) for i in range(4))
+            end, done = ht.shape[0], 0
+            while end > 0 and done < self.replay_samples and bool(sw.replay_allowed(f, float(ht[end - 1]))):
+                start = end - 1
+                while start > 0 and ht[start - 1] == ht[end - 1]:
+                    start -= 1
+                if not self._apply_sample(hP[start:end], hy[start:end], hb[start:end]):
+                    break
+                end, done = start, done + 1
+        f["replay_from"] = float(tj)
+        return b
 
     def safe_theta(self):
         """The parameter the empty-set fallback puts in the loop (see Notes)."""
