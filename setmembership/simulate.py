@@ -1394,6 +1394,11 @@ def simulate(scenario, controller, progress=None):
             feed_wall = time.perf_counter() - tf0
             s = unf.state
             if int(s.flags["n_incons"][0]) > n_empty:
+                if ctrl.auto_reset:
+                    # the estimator restarted on the new data: its centre replaces the parameter in the loop
+                    sw.restart_centre(s.flags[0], s.fals_log, tf, bool(rec.falsified[kf]))
+                    unf.compute_centre(tf, (kf + ctrl.delay_k) * ts, feed_wall_s=feed_wall)
+                    continue
                 # empty set: safe parameter from the next sample on, switching suspended
                 sw.enter_fallback(s.pending_theta, s.flags[0], tf, ctrl.fallback_theta, ctrl.auto_reset)
                 continue
@@ -1445,7 +1450,8 @@ def simulate(scenario, controller, progress=None):
         if incons.size:
             message += (f"; the unfalsified set became empty at {incons.size} samples (first at "
                         f"t = {incons[0]:.4f} s): "
-                        + ("estimator reset to the prior each time" if unf.auto_reset
+                        + ("estimator restarted from the prior each time (with the most recent samples), its centre "
+                              "put in the loop" if unf.auto_reset
                            else "offending strips skipped, parameter in the loop kept"))
     else:
         ftimes = np.zeros(0)

@@ -189,3 +189,91 @@ def test_validation():
         UnfalsifiedController(object())
     with pytest.raises(ValueError, match="theta_fallback"):
         UnfalsifiedController(est, theta_fallback=(0.5, 0.5, 0.5, 0.5))  # not physical
+
+
+def _jump_record(rng, n_before=40, n_hidden=3, n_after=5, tiny_before=0):
+    """Strips of the light arm, then of the heavy arm: the first ``n_hidden`` heavy samples (and the
+    last ``tiny_before`` light ones) have tiny regressors (consistent with anything), so the jump is
+    found ``n_hidden`` samples late."""
+    arm = TwoLinkArm()
+    samples = []
+    for k in range(n_before + n_hidden + n_after):
+        th = TwoLinkArm.LIGHT_LOAD if k < n_before else TwoLinkArm.HEAVY_LOAD
+        q, qd, qdd = rng.uniform(-2, 2, 2), rng.uniform(-3, 3, 2), rng.uniform(-20, 20, 2)
+        if n_before - tiny_before <= k < n_before + n_hidden:
+            qd, qdd = qd * 1e-3, qdd * 1e-3
+        Phi = arm.regressor(q, qd, qdd)
+        y = Phi @ th + rng.uniform(-1, 1, 2) * np.array([2.0, 4.0]) * 0.5
+        samples.append((Phi, y, np.full(2, k * 1e-3)))
+    return samples
+
+
+def _expected_restart(ctl0, samples, k, window, row=0):
+    """The restart at sample k written out with the estimator API: reset at theta, the offending
+    row first, the sample's other row, then whole samples newest first until one misses the set."""
+    from setmembership.estimators.base import reset_at
+
+    est = ctl0.estimator.copy()
+    reset_at(est, ctl0.theta, LO, UP)
+    Phi, y, _ = samples[k]
+    order = [row, 1 - row]
+    st0 = est.update_batch(Phi[order], y[order], np.array([2.0, 4.0])[order])
+    assert st0[0] != Status.INCONSISTENT
+    n = 0
+    for j in range(k - 1, max(-1, k - 1 - window), -1):
+        trial = est.copy()
+        st = trial.update_batch(samples[j][0], samples[j][1], np.array([2.0, 4.0]))
+        if (st == Status.INCONSISTENT).any():
+            break
+        est = trial
+        n += 1
+    return est, n
+
+
+@pytest.mark.parametrize("window", [0, 2, 100])
+def test_auto_reset_restart_reapplies_the_recent_samples(window):
+    rng = np.random.default_rng(11)
+    samples = _jump_record(rng)
+    ctl = ellipsoid_controller(auto_reset=True, replay_samples=window)
+    ctl.restart()
+    for k, (Phi, y, t) in enumerate(samples):
+        before = (ctl.estimator.copy(), ctl.theta)
+        st = ctl.feed(Phi, y, t)
+        if Status.RESET in st:
+            break
+    else:
+        pytest.fail("the jump was never found")
+    assert k == 43  # found 3 samples late (the heavy samples 40-42 fit the light set)
+    assert st[0] == Status.RESET  # the offending row is the first (taken first after the restart)
+    ref_ctl = ellipsoid_controller(auto_reset=True)
+    ref_ctl.estimator = before[0]
+    ref_ctl.theta = before[1]
+    expected, n_replayed = _expected_restart(ref_ctl, samples, k, window)
+    np.testing.assert_array_equal(ctl.estimator.center, expected.center)
+    np.testing.assert_array_equal(ctl.estimator.ud, expected.ud)
+    assert n_replayed == min(window, 3) or (window == 100 and n_replayed >= 3)
+    assert bool(expected.contains(TwoLinkArm.HEAVY_LOAD))
+    assert ctl.inconsistent_times == [k * 1e-3]
+
+
+def test_auto_reset_replay_never_crosses_a_reset_or_restart():
+    from setmembership.control import switching as sw
+
+    ctl = ellipsoid_controller(auto_reset=True)
+    ctl.restart()
+    f = ctl.state.flags[0]
+    assert sw.replay_allowed(f, 0.0)
+    ctl.reset(0.25)  # a commanded reset: samples before it are never re-applied
+    assert not sw.replay_allowed(f, 0.249) and sw.replay_allowed(f, 0.25)
+    samples = _jump_record(np.random.default_rng(11))
+    for k, (Phi, y, t) in enumerate(samples):
+        st = ctl.feed(Phi, y, t)
+        if Status.RESET in st:
+            break
+    f = ctl.state.flags[0]
+    assert f["replay_from"] == k * 1e-3  # the restart is the new floor
+    assert not sw.replay_allowed(f, (k - 1) * 1e-3)
+    with pytest.raises(ValueError, match="replay_samples"):
+        ellipsoid_controller(auto_reset=True, replay_samples=-1)
+    with pytest.raises(ValueError, match="replay_samples"):
+        ellipsoid_controller(auto_reset=True, replay_samples=1.5)

@@ -9,7 +9,7 @@ from setmembership.control import UnfalsifiedController, physical_prior
 from setmembership.control import switching as sw
 from setmembership.estimators.ellipsoid import EllipsoidEstimator
 from setmembership.plants.two_link import TwoLinkArm
-from setmembership.simulate import paper_scenario, simulate
+from setmembership.simulate import Scenario, paper_scenario, simulate
 
 LO, UP = physical_prior()
 
@@ -37,15 +37,32 @@ def replay(res, ctl):
     return thetas, fals
 
 
-@pytest.mark.parametrize("hz, torque, auto_reset", [(None, "applied", False), (20, "commanded", False),
-                                                    (None, "applied", True)])
-def test_compiled_and_python_paths_decide_identically(hz, torque, auto_reset):
-    sc = paper_scenario(actuator_hz=hz, torque_data=torque, t_final=1.2)
+def early_jump_scenario(t_switch, me):
+    """Light load, then payload ``me`` from ``t_switch`` on (no commanded reset): the set is still
+    loose at the jump, so it is found a few samples late and the restart re-applies samples."""
+    th = TwoLinkArm.payload_theta(me, me / 8)
+    return Scenario(t_final=0.6, switch_times=[t_switch], thetas=[TwoLinkArm.LIGHT_LOAD, th], reset_on_switch=False)
+
+
+@pytest.mark.parametrize("hz, torque, auto_reset, early", [(None, "applied", False, None),
+                                                           (20, "commanded", False, None),
+                                                           (None, "applied", True, None),
+                                                           (None, "applied", True, (0.01, 20.0)),
+                                                           (None, "applied", True, (0.1, 2.1))])
+def test_compiled_and_python_paths_decide_identically(hz, torque, auto_reset, early):
+    if early is None:
+        sc = paper_scenario(actuator_hz=hz, torque_data=torque, t_final=1.2)
+    else:
+        sc = early_jump_scenario(*early)
     if auto_reset:
         sc.reset_on_switch = False
     compiled = controller(auto_reset=auto_reset)
     res = simulate(sc, compiled)
     assert res.stable, res.message
+    if early is not None:
+        # the re-application is exercised: without it the same run decides differently
+        res0 = simulate(sc, controller(auto_reset=True, replay_samples=0))
+        assert not np.array_equal(res0.theta, res.theta)
     python = controller(auto_reset=auto_reset)
     thetas, fals = replay(res, python)
     np.testing.assert_array_equal(fals, res.falsified)

@@ -5,8 +5,9 @@ falsifies it (:math:`|y_i - Y_i\\theta| > \\bar d_i` for some row); then start
 computing a new centre of the unfalsified set, which enters the loop after a
 computation delay; while a computation is pending, further falsifications start
 no new one. When the set becomes empty, a safe parameter enters at the next
-sample and (without ``auto_reset``) switching and data are frozen until the
-next reset.
+sample and switching and data are frozen until the next reset; with
+``auto_reset`` the estimator restarts on the new data instead and its centre
+is computed at once (:func:`restart_centre`).
 
 The steps are inlined into the compiled loop (``inline="always"``: a call
 that passes the state's arrays costs reference counting on every sample, which
@@ -46,7 +47,7 @@ from .. import config
 
 __all__ = ["SwitchState", "new_switch_state", "grow_switch_state", "begin_sample", "is_falsified",
            "sample_falsified", "wants_centre", "start_centre", "log_inconsistent", "enter_fallback",
-           "after_data", "accept_centre", "reset_event", "replay_allowed", "NOTHING", "NEED_CENTRE", "FALLBACK",
+           "after_data", "accept_centre", "reset_event", "replay_allowed", "restart_centre", "NOTHING", "NEED_CENTRE", "FALLBACK",
            "CENTRE_COLUMNS", "FLAGS_DTYPE"]
 
 #: :func:`after_data` result: nothing to do.
@@ -294,6 +295,32 @@ def enter_fallback(pending_theta, f, t, fallback, auto_reset):
 
 
 @numba.njit(cache=True, inline="always")
+def restart_centre(f, fals_log, t, fals):
+    """Empty set at ``t`` with ``auto_reset``: the restarted set's centre is wanted at once.
+
+    The estimator restarted from its prior with this sample (and re-applied
+    the most recent ones), so its centre rests on data of the new load only:
+    it replaces the parameter in the loop after the computation delay, exactly
+    as after a commanded reset at a known switch time. A centre of the old data
+    still pending is dropped (those data were just contradicted). The
+    falsification is logged when the sample falsified the parameter in the loop.
+
+    Parameters
+    ----------
+    f : FLAGS_DTYPE record
+        ``SwitchState.f[0]`` (modified in place).
+    fals_log : float64 array (cap, 2)
+        ``SwitchState.fals_log``.
+    t : float
+        Sample time.
+    fals : bool
+        Whether the sample falsified the parameter in the loop.
+    """
+    f.pending = False
+    start_centre(f, fals_log, t, fals)
+
+
+@numba.njit(cache=True, inline="always")
 def after_data(pending_theta, f, fals_log, t, fals, empty_now, always_switch, auto_reset, fallback):
     """The switching decision once the sample's strips were given to the estimator.
 
@@ -323,11 +350,15 @@ def after_data(pending_theta, f, fals_log, t, fals, empty_now, always_switch, au
     Returns
     -------
     int
-        :data:`FALLBACK` (:func:`enter_fallback` done), :data:`NEED_CENTRE`
-        (:func:`wants_centre`; :func:`start_centre` done: compute a centre and
-        pass it to :func:`accept_centre`) or :data:`NOTHING`.
+        :data:`FALLBACK` (empty set without ``auto_reset``: :func:`enter_fallback`
+        done), :data:`NEED_CENTRE` (:func:`wants_centre`, or an empty set with
+        ``auto_reset``: :func:`restart_centre`; :func:`start_centre` done:
+        compute a centre and pass it to :func:`accept_centre`) or :data:`NOTHING`.
     """
     if empty_now:
+        if auto_reset:
+            restart_centre(f, fals_log, t, fals)
+            return NEED_CENTRE
         enter_fallback(pending_theta, f, t, fallback, auto_reset)
         return FALLBACK
     if wants_centre(f, fals, always_switch):

@@ -38,8 +38,9 @@ Traps handled (known traps of the paper's scenario):
   produces a bogus parameter. The event is recorded (:attr:`inconsistent_times`)
   and, by default, the offending strip is skipped: the parameter in the loop is
   kept, the set keeps the data it had. With ``auto_reset=True`` the estimator
-  instead goes back to the prior and restarts from the offending sample (a
-  sudden load change detected from the data alone).
+  instead goes back to the prior, restarts from the offending sample and the
+  most recent ones, and its centre enters the loop (a sudden load change
+  detected from the data alone).
 * **Centres near 0 / outside the physics.** Every centre is clipped into
   ``prior_box`` (default the plant's ``physical_prior_box()``; for the
   two-link arm ``th1 >= 0.2``, ``th2 >= 0.1``), so the parameter in the loop
@@ -238,13 +239,16 @@ class UnfalsifiedController:
     contradict the model class (wrong torque data, a load change the reset
     schedule does not know, a ``dbar`` that is too small), so no centre
     computed from them can be trusted. The controller then (1) records the
-    sample in :attr:`inconsistent_times`; (2) puts the safe parameter
-    ``theta_fallback`` in the loop from the next sample on (not the parameter
-    in the loop: it was computed from the data now found contradictory); (3)
-    without ``auto_reset``, skips the offending strip, gives the estimator no
-    more data and suspends switching (:attr:`frozen`) until the next reset;
-    with ``auto_reset``, restarts the estimator from the offending sample and
-    goes on switching.
+    sample in :attr:`inconsistent_times`; without ``auto_reset`` it (2) puts
+    the safe parameter ``theta_fallback`` in the loop from the next sample on
+    (not the parameter in the loop: it was computed from the data now found
+    contradictory) and (3) skips the offending strip, gives the estimator no
+    more data and suspends switching (:attr:`frozen`) until the next reset.
+    With ``auto_reset`` the data are taken as a change of the load: the
+    estimator restarts from the offending sample (see below), a centre of the
+    restarted set is computed at once and enters after the computation delay
+    (instead of the safe parameter: that set rests on the new data only, as
+    after a commanded reset at a known switch time), and switching goes on.
 
     **Restart with re-application** (``auto_reset``). A load jump at sample
     :math:`k_j` is found only at the first sample :math:`k_d \\ge k_j` whose
