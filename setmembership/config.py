@@ -216,3 +216,10 @@ EXACT_MAX_FACETS = 512
 AUTO_RESET_REPLAY_SAMPLES = 100
 
 __all__ += ["AUTO_RESET_REPLAY_SAMPLES"]
+
+#: Slowly varying payload: the drift bound per sample is this factor times the
+#: largest change of each true parameter between consecutive samples
+#: (``simulate.payload_drift_bound``).
+PAYLOAD_DRIFT_MARGIN = 1.5
+
+__all__ += ["PAYLOAD_DRIFT_MARGIN"]

@@ -102,7 +102,7 @@ WARM_UP_T_FINAL = 0.1
 
 #: The files :func:`reproduce` writes (an existing output directory may hold only these).
 OUTPUT_FILES = ("metrics.json", "report.md", "fig4_tracking.png", "fig5_parameters.png",
-                "fig6_falsifications.png", "sets_projections.png")
+                "fig6_falsifications.png", "sets_projections.png", "payload.png")
 
 #: Units of the numbers in ``metrics.json`` (run keys, then top-level keys). Angles
 #: are radians and parameter errors fractions there; ``report.md`` shows degrees
@@ -131,6 +131,11 @@ UNITS = {
     "wall_time_s": "s (wall clock; per run: after the warm-up; top level: the whole command)",
     "warm_up_s": "s (wall clock: compilation or cache loading, lazy imports)",
     "tracking_max_error_deg": "deg (threshold of `tracks`)",
+    "theta_rel_error_median_after_1s": "fraction, median over the samples after 1 s",
+    "theta_rel_error_max_after_1s": "fraction, max over the samples after 1 s",
+    "estimator_compute_s": "s (wall clock: feeding the strips plus the centre computations; null when the "
+                           "estimator runs inside the compiled loop)",
+    "switch_detection_delay_samples": "samples from each load switch to the first empty set (switch times unknown)",
 }
 
 _ACTUATORS = (None, 20, 5)
@@ -142,6 +147,8 @@ def _label(spec):
     act = "ideal" if spec["actuator_hz"] is None else f"{spec['actuator_hz']} Hz"
     est = f"/{spec['estimator']}" if spec["estimator"] else ""
     unknown = " (switch times unknown)" if spec.get("switch_times", "known") == "unknown" else ""
+    if spec.get("scenario", "paper") == "payload":
+        unknown = " (slowly varying payload" + (", auto_reset)" if spec.get("auto_reset") else ")")
     return f"{spec['controller']}{est} {act} {spec['torque_data']}{unknown}"
 
 
@@ -160,14 +167,30 @@ def run_specs(quick=False, t_final=5.0):
     -------
     list of dict
         Keys ``controller``, ``estimator``, ``actuator_hz``, ``torque_data``,
-        ``t_final``, ``shortened`` (bool), ``heavy`` (bool: worth a worker).
+        ``t_final``, ``shortened`` (bool), ``heavy`` (bool: worth a worker),
+        ``switch_times`` (``"known"``: reset at the switches, ``"unknown"``:
+        ``auto_reset`` instead, ``"none"``: no switches), ``scenario``
+        (``"paper"``: the load switches, :func:`~setmembership.simulate.paper_scenario`;
+        ``"payload"``: the slowly varying payload,
+        :func:`~setmembership.simulate.payload_scenario`), ``auto_reset``.
+
+    Notes
+    -----
+    The slowly varying payload runs: the unfalsified ellipsoid with the drift
+    bound :func:`~setmembership.simulate.payload_drift_bound`
+    (``"ellipsoid-drift"``), the ellipsoid with ``auto_reset`` only, and
+    computed torque with the true parameter of every sample
+    (``"computed-torque"``, the floor). The exact recursive polytope
+    (``"exact"``) runs with the applied torque, next to the LP over all strips.
     """
     specs = []
 
-    def add(controller, estimator, hz, torque, tf, heavy, switch_times="known"):
+    def add(controller, estimator, hz, torque, tf, heavy, switch_times="known", scenario="paper",
+            auto_reset=None):
         specs.append({"controller": controller, "estimator": estimator, "actuator_hz": hz,
                       "torque_data": torque, "t_final": float(tf), "shortened": tf < t_final,
-                      "heavy": heavy, "switch_times": switch_times})
+                      "heavy": heavy, "switch_times": switch_times, "scenario": scenario,
+                      "auto_reset": switch_times == "unknown" if auto_reset is None else bool(auto_reset)})
 
     short = min(SHORT_T_FINAL, t_final)
     if quick:
@@ -179,6 +202,12 @@ def run_specs(quick=False, t_final=5.0):
         # the controller is not told when the load switches: a jump shows as an empty set,
         # which resets the estimator (auto_reset)
         add("unfalsified", "ellipsoid", hz, "applied", t_final, False, switch_times="unknown")
+        # a slowly varying payload: drift bound, auto_reset only, the true parameter (the floor)
+        add("unfalsified", "ellipsoid-drift", hz, "applied", t_final, False, switch_times="none",
+            scenario="payload", auto_reset=False)
+        add("unfalsified", "ellipsoid", hz, "applied", t_final, False, switch_times="none", scenario="payload",
+            auto_reset=True)
+        add("computed-torque", None, hz, "applied", t_final, False, switch_times="none", scenario="payload")
     for hz in _ACTUATORS:
         for td in _TORQUES:
             if quick and td == "commanded" and hz is None:
@@ -190,8 +219,10 @@ def run_specs(quick=False, t_final=5.0):
             add("kalman", None, hz, td, tf, True)
             add("unfalsified", "validated", hz, td, tf, True)
             add("unfalsified", "lp", hz, td, tf, True)
+            if td == "applied":
+                add("unfalsified", "exact", hz, td, tf, True)
     # the longest first on the pool
-    order = {"lp": 0, "validated": 1, None: 2, "ellipsoid": 3}
+    order = {"exact": 0, "lp": 1, "validated": 2, None: 3, "ellipsoid": 4}
     specs.sort(key=lambda s: (s["heavy"], -s["t_final"] if s["heavy"] else 0,
                               order.get(s["estimator"], 2) if s["heavy"] else 0))
     heavy = [s for s in specs if s["heavy"]]
@@ -199,25 +230,51 @@ def run_specs(quick=False, t_final=5.0):
     return [s for s in specs if not s["heavy"]] + heavy
 
 
-def _controller(spec):
-    from .control import KalmanEstimator, SlotineLiController, UnfalsifiedController, physical_prior
+def _scenario(spec):
+    """The :class:`~setmembership.simulate.Scenario` of a run of :func:`run_specs`."""
+    from .simulate import paper_scenario, payload_scenario
+
+    if spec.get("scenario", "paper") == "payload":
+        return payload_scenario(actuator_hz=spec["actuator_hz"], t_final=spec["t_final"])
+    sc = paper_scenario(actuator_hz=spec["actuator_hz"], torque_data=spec["torque_data"], t_final=spec["t_final"])
+    if spec.get("switch_times", "known") == "unknown":
+        sc.reset_on_switch = False
+    return sc
+
+
+def _controller(spec, scenario=None):
+    from .control import (ComputedTorqueController, KalmanEstimator, SlotineLiController, UnfalsifiedController,
+                          physical_prior)
     from .estimators.ellipsoid import EllipsoidEstimator
     from .estimators.polytope import PolytopeEstimator
     from .sets import Box
 
     lo, up = physical_prior()
     kind, est = spec["controller"], spec["estimator"]
+    auto_reset = spec.get("auto_reset")
+    auto_reset = spec.get("switch_times", "known") == "unknown" if auto_reset is None else bool(auto_reset)
     if kind == "slotine-li":
         return SlotineLiController()
+    if kind == "computed-torque":
+        return ComputedTorqueController(None)  # the true parameter of every sample
     if kind == "kalman":
         kf = KalmanEstimator.from_box(lo, up, rows_per_sample=2)
         return UnfalsifiedController(kf, switching="every-sample")
     if est == "lp":
         return UnfalsifiedController(PolytopeEstimator(Box(lo, up), on_inconsistent="status"))
     if est == "ellipsoid":
-        unknown = spec.get("switch_times", "known") == "unknown"
         return UnfalsifiedController(EllipsoidEstimator.from_box(lo, up, on_inconsistent="status"),
-                                     auto_reset=unknown)
+                                     auto_reset=auto_reset)
+    if est == "ellipsoid-drift":
+        from .simulate import payload_drift_bound
+
+        delta = payload_drift_bound(_scenario(spec) if scenario is None else scenario)
+        return UnfalsifiedController(EllipsoidEstimator.from_box(lo, up, on_inconsistent="status", drift=delta),
+                                     auto_reset=auto_reset)
+    if est == "exact":
+        from .estimators.exact_polytope import ExactPolytopeEstimator
+
+        return UnfalsifiedController(ExactPolytopeEstimator.from_box(lo, up, on_inconsistent="status"))
     if est == "validated":
         from .estimators.validated import ValidatedEstimator
 
@@ -229,7 +286,8 @@ _WARM = set()  # kinds of run warmed up in this process (each worker process has
 
 
 def _kind(spec):
-    return (spec["controller"], spec["estimator"], spec.get("switch_times", "known"))
+    return (spec["controller"], spec["estimator"], spec.get("switch_times", "known"), spec.get("scenario", "paper"),
+            bool(spec.get("auto_reset", False)))
 
 
 def warm_up(kinds):
@@ -255,7 +313,8 @@ def warm_up(kinds):
         if kind in _WARM:
             continue
         run_one({"controller": kind[0], "estimator": kind[1], "actuator_hz": 5, "torque_data": "applied",
-                 "t_final": WARM_UP_T_FINAL, "switch_times": kind[2] if len(kind) > 2 else "known"})
+                 "t_final": WARM_UP_T_FINAL, "switch_times": kind[2] if len(kind) > 2 else "known",
+                 "scenario": kind[3] if len(kind) > 3 else "paper", "auto_reset": kind[4] if len(kind) > 4 else None})
         _WARM.add(kind)
     return time.perf_counter() - t0
 
@@ -294,15 +353,12 @@ def run_one(spec):
     extra : dict
         ``n_validations``, ``n_fallbacks`` (validated estimator), ``error``.
     """
-    from .simulate import paper_scenario, simulate
+    from .simulate import simulate
 
     extra = {"error": None, "n_validations": None, "n_fallbacks": None}
     try:
-        ctl = _controller(spec)
-        sc = paper_scenario(actuator_hz=spec["actuator_hz"], torque_data=spec["torque_data"],
-                            t_final=spec["t_final"])
-        if spec.get("switch_times", "known") == "unknown":
-            sc.reset_on_switch = False
+        sc = _scenario(spec)
+        ctl = _controller(spec, sc)
         res = simulate(sc, ctl)
     except Exception as exc:  # reported in metrics.json and report.md, never hidden
         extra["error"] = f"{type(exc).__name__}: {exc}"
@@ -391,7 +447,9 @@ def run_metrics(spec, res, extra):
     m = {key: spec[key] for key in ("controller", "estimator", "actuator_hz", "torque_data",
                                     "t_final", "shortened")}
     m["switch_times"] = spec.get("switch_times", "known")
-    m["uses_torque_data"] = spec["controller"] != "slotine-li"
+    m["scenario"] = spec.get("scenario", "paper")
+    m["auto_reset"] = bool(spec.get("auto_reset") or m["switch_times"] == "unknown")
+    m["uses_torque_data"] = spec["controller"] not in ("slotine-li", "computed-torque")
     nul2, nul10 = [None, None], [None] * _N_INTERVALS
     if res is None:
         m.update(stable=False, tracks=False, message=extra.get("error"), falsifications_per_interval=nul10,
@@ -400,7 +458,9 @@ def run_metrics(spec, res, extra):
                  max_tracking_error_after_1s=nul2, max_tracking_error_per_interval=nul10, peak_torque=nul2, rms_torque=nul2,
                  peak_applied_torque=nul2, empty_set_samples=None, centre_computations=None,
                  centre_wall_s_total=None, centre_wall_ms_mean=None, lp_iterations_total=None,
-                 kflop_per_ms=None, kflop_per_ms_kind=None, wall_time_s=None, **extra)
+                 kflop_per_ms=None, kflop_per_ms_kind=None, wall_time_s=None, theta_rel_error_median_after_1s=None,
+                 theta_rel_error_max_after_1s=None, estimator_compute_s=None, switch_detection_delay_samples=None,
+                 **extra)
         return m
     sc = res.scenario
     ts = sc.sample_time
@@ -475,6 +535,26 @@ def run_metrics(spec, res, extra):
     else:
         m["kflop_per_ms"] = None
         m["kflop_per_ms_kind"] = None
+    if after.any() and res.stable:
+        m["theta_rel_error_median_after_1s"] = _f(np.median(rel[after]))
+        m["theta_rel_error_max_after_1s"] = _f(rel[after].max())
+    else:
+        m["theta_rel_error_median_after_1s"] = m["theta_rel_error_max_after_1s"] = None
+    costs = np.concatenate([cc["feed_wall_s"], cc["wall_s"]]) if cc["time"].size else np.zeros(0)
+    costs = costs[np.isfinite(costs)]
+    m["estimator_compute_s"] = _f(costs.sum()) if costs.size else None
+    if m["switch_times"] == "unknown":
+        # how late each jump was found: the first empty set at or after the switch, within its interval
+        incons = np.rint(np.asarray(res.inconsistent_times) / ts).astype(np.int64)
+        delays = []
+        for ks in sc.switch_samples():
+            if ks >= n:
+                break
+            hit = incons[(incons >= ks) & (incons < ks + int(round(PAPER["interval_s"] / ts)))]
+            delays.append(int(hit[0] - ks) if hit.size else None)
+        m["switch_detection_delay_samples"] = delays
+    else:
+        m["switch_detection_delay_samples"] = None
     m["n_validations"] = extra.get("n_validations")
     m["n_fallbacks"] = extra.get("n_fallbacks")
     m["wall_time_s"] = _f(res.wall_time_s)
@@ -558,12 +638,19 @@ def set_snapshots(res, interval=1, instants=(5, 30, 495), dims=((0, 1), (2, 3)),
 # ---------------------------------------------------------------------------
 
 
-def _find(runs, controller, estimator=None, hz=None, torque="applied", switch_times="known"):
+def _find(runs, controller, estimator=None, hz=None, torque="applied", switch_times="known", scenario="paper",
+          auto_reset=None):
     for r in runs:
         if (r["controller"] == controller and r["estimator"] == estimator and r["actuator_hz"] == hz
-                and r["torque_data"] == torque and r.get("switch_times", "known") == switch_times):
+                and r["torque_data"] == torque and r.get("switch_times", "known") == switch_times
+                and r.get("scenario", "paper") == scenario
+                and (auto_reset is None or bool(r.get("auto_reset")) == auto_reset)):
             return r
     return None
+
+
+def _deg(x, fmt="{:.2f}"):
+    return "n/a" if x is None else fmt.format(math.degrees(x))
 
 
 def _act(hz):
@@ -844,8 +931,8 @@ def evaluate_claims(runs):
             "end-of-interval parameter error: " + "; ".join(rows), verdict,
             f"{ok_n} of {tot} runs converge within {100 * conv:g} % in every interval")
 
-    # --- without known switch times (the ellipsoid; a load jump shows as an empty set and resets it)
-    rows, ok_n, tot, notes = [], 0, 0, []
+    # --- without known switch times (the ellipsoid; a load jump shows as an empty set and restarts it)
+    rows, ok_n, tot, notes, delays = [], 0, 0, [], []
     for hz in _ACTUATORS:
         ru = _find(runs, "unfalsified", "ellipsoid", hz, switch_times="unknown")
         rk = _find(runs, "unfalsified", "ellipsoid", hz)
@@ -856,6 +943,7 @@ def evaluate_claims(runs):
         me = _vals(ru["max_tracking_error_after_1s"])
         ok = bool(ru["stable"] and v and max(v) < conv)
         ok_n += ok
+        delays += _vals(ru.get("switch_detection_delay_samples"))
         known = ""
         if rk is not None and _vals(rk["max_tracking_error_after_1s"]):
             known = (f" (known: {math.degrees(max(_vals(rk['max_tracking_error_after_1s']))):.2f} deg, "
@@ -870,11 +958,85 @@ def evaluate_claims(runs):
             notes.append(_act(hz))
     if tot:
         verdict = "reproduced" if ok_n == tot else ("partly" if ok_n else "not reproduced")
-        add("Fig. 5 without known switch times (the ellipsoid, reset when the data empty its set)",
-            "(not in the paper, which resets the estimator at the known switch times)", "; ".join(rows),
+        found = ((f"; each jump found {min(delays)}" + ("" if min(delays) == max(delays) else f"-{max(delays)}")
+                  + " samples after the switch (0: at the first sample of the new load)") if delays else "")
+        add("Fig. 5 without known switch times (the ellipsoid, restarted when the data empty its set)",
+            "(not in the paper, which resets the estimator at the known switch times)", "; ".join(rows) + found,
             verdict, f"{ok_n} of {tot} runs end every interval within {100 * conv:g} %"
-            + (f"; not: {', '.join(notes)} (the jump is found only when the data contradict the old load, "
-               "so the new interval starts later)" if notes else ""))
+            + (f"; not: {', '.join(notes)}" if notes else "")
+            + "; at a restart the estimator takes the offending sample and re-applies the most recent ones "
+              "(newest first, up to the first one inconsistent with it), and its centre enters the loop at once")
+
+    # --- a slowly varying payload (not in the paper): drift bound against auto_reset, the floor
+    rows, ok_n, tot, med, n_measured = [], 0, 0, [], 0
+    for hz in _ACTUATORS:
+        rd = _find(runs, "unfalsified", "ellipsoid-drift", hz, switch_times="none", scenario="payload")
+        ra = _find(runs, "unfalsified", "ellipsoid", hz, switch_times="none", scenario="payload", auto_reset=True)
+        rt = _find(runs, "computed-torque", None, hz, switch_times="none", scenario="payload")
+        if rd is None or ra is None:
+            continue
+        tot += 1
+        ed, ea = _worst(rd, "max_tracking_error_after_1s"), _worst(ra, "max_tracking_error_after_1s")
+        et = _worst(rt, "max_tracking_error_after_1s") if rt else None
+        n_measured += ed is not None and ea is not None
+        ok = bool(rd["stable"] and rd["empty_set_samples"] == 0 and ed is not None and ea is not None and ed < ea)
+        ok_n += ok
+        if rd["theta_rel_error_median_after_1s"] is not None:
+            med.append(rd["theta_rel_error_median_after_1s"])
+
+        def part(name, r):
+            return (f"{name} max |e| {_deg(_worst(r, 'max_tracking_error_after_1s'))} deg "
+                    f"(RMS {_deg(_worst(r, 'rms_tracking_error_after_1s'), '{:.3f}')}), "
+                    f"{sum(_vals(r['falsifications_per_interval']))} falsifications, {r['empty_set_samples']} "
+                    f"empty sets, parameter error median/max "
+                    f"{_num(None if r['theta_rel_error_median_after_1s'] is None else 100 * r['theta_rel_error_median_after_1s'], '{:.1f}')}/"
+                    f"{_num(None if r['theta_rel_error_max_after_1s'] is None else 100 * r['theta_rel_error_max_after_1s'], '{:.0f}')} %")
+
+        rows.append(f"{_act(hz)}: " + part("drift bound", rd) + "; " + part("auto_reset only", ra)
+                    + f"; true parameter max |e| {_deg(et)} deg")
+    if tot and n_measured == 0:
+        add("Slowly varying payload: with a drift bound the unfalsified ellipsoid follows the payload without "
+            "empty sets and tracks better than with auto_reset alone",
+            "(not in the paper: payload 2 -> 20 kg ramp plus 2 sin(pi t) kg, after 1 s)", "; ".join(rows),
+            "not measured", "the horizon ends at 1 s: nothing after the start-up")
+    elif tot:
+        verdict = "reproduced" if ok_n == tot else ("partly" if ok_n else "not reproduced")
+        add("Slowly varying payload: with a drift bound the unfalsified ellipsoid follows the payload without "
+            "empty sets and tracks better than with auto_reset alone",
+            "(not in the paper: payload 2 -> 20 kg ramp plus 2 sin(pi t) kg, after 1 s)", "; ".join(rows), verdict,
+            f"{ok_n} of {tot} actuators: no empty set and a smaller max |e| than auto_reset (the known-parameter "
+            "computed torque is the floor)"
+            + (f"; the parameter in the loop is only as good as the excitation: median error "
+               f"{100 * min(med):.1f}-{100 * max(med):.1f} %, with excursions in the poorly excited directions"
+               if med else ""))
+
+    # --- the exact recursive polytope in the loop against the LP over all strips
+    rows, same_n, tot, ratios = [], 0, 0, []
+    for hz in _ACTUATORS:
+        rx = _find(runs, "unfalsified", "exact", hz)
+        rl = _find(runs, "unfalsified", "lp", hz)
+        if rx is None or rl is None:
+            continue
+        tot += 1
+        fx, fl = rx["falsifications_per_interval"], rl["falsifications_per_interval"]
+        same = bool(rx["stable"] and rl["stable"] and fx == fl and _vals(fx))
+        same_n += same
+        cx, cl = rx.get("estimator_compute_s"), rl.get("estimator_compute_s")
+        ratio = cx / cl if cx is not None and cl else None
+        if ratio is not None:
+            ratios.append(ratio)
+        rows.append(f"{_act(hz)}: same falsification counts per interval {'yes' if same else 'no'}"
+                    + ("" if same else f" (exact {_vals(fx)}, LP {_vals(fl)})")
+                    + f", max |e| after 1 s exact {_deg(_worst(rx, 'max_tracking_error_after_1s'))} / LP "
+                    f"{_deg(_worst(rl, 'max_tracking_error_after_1s'))} deg, estimator compute exact "
+                    f"{_num(cx, '{:.2f}')} s / LP {_num(cl, '{:.2f}')} s (ratio {_num(ratio, '{:.2f}')})")
+    if tot:
+        verdict = "reproduced" if same_n == tot else ("partly" if same_n else "not reproduced")
+        add("The exact recursive polytope in the loop decides like the LP over all strips",
+            "(not in the paper: the same set kept as facets and vertices, its Chebyshev centre)", "; ".join(rows),
+            verdict, f"{same_n} of {tot} actuators have the LP's falsification counts in every interval"
+            + (f"; its compute (strips fed plus centres, wall clock) is {min(ratios):.2f}-{max(ratios):.2f} times "
+               "the LP's" if ratios else ""))
     return out
 
 
@@ -905,12 +1067,39 @@ def _setup_points(runs):
          "random-walk-free Kalman filter (recursive least squares) on the same strips, certainty "
          "equivalence (new estimate every sample)"),
     ]
+    if any(r.get("switch_times") == "unknown" for r in runs):
+        pts.append(("Switch times unknown", "(not in the paper)",
+                    "no reset at the switches; a strip that empties the ellipsoid restarts it from the prior (the "
+                    "ball around the parameter in the loop) with that sample, then re-applies up to "
+                    f"{config.AUTO_RESET_REPLAY_SAMPLES} of the most recent samples, newest first, up to the first "
+                    "one inconsistent with it; the restarted set's centre enters the loop after the computation "
+                    "delay (`auto_reset=True`)"))
+    if any(r.get("scenario") == "payload" for r in runs):
+        from .simulate import payload_drift_bound, payload_scenario
+
+        sc = payload_scenario(t_final=max(r["t_final"] for r in runs if r.get("scenario") == "payload"))
+        delta = payload_drift_bound(sc)
+        pts.append(("Slowly varying payload", "(not in the paper)",
+                    "end-effector mass me(t) = 2 + 3.6 t + 2 sin(pi t) kg with Ie = 0.125 me (the paper's ratio), "
+                    "a new true parameter every sample, no resets; the ellipsoid's drift bound per sample is "
+                    f"{config.PAYLOAD_DRIFT_MARGIN:g} times the largest change of each parameter between two samples "
+                    "(|dtheta/dme| max |dme/dt| Ts through the arm's parameter map): delta = ("
+                    + ", ".join(f"{d:.2e}" for d in delta) + "); computed torque with the true parameter of every "
+                    "sample is the floor"))
     if shortened:
         pts.append(("Shortened runs (time budget)", "-",
                     f"{SHORT_T_FINAL:g} s instead of 5 s: " + ", ".join(shortened)
                     + " (same data as the applied-torque run for the ideal actuator; intervals not simulated "
                       "are null in metrics.json)"))
     return pts
+
+
+def _scenario_name(r):
+    if r.get("scenario", "paper") == "payload":
+        return "slowly varying payload" + (", auto_reset" if r.get("auto_reset") else "")
+    if r.get("switch_times", "known") == "unknown":
+        return "load switches, times unknown"
+    return "load switches"
 
 
 def _md_escape(s):
@@ -978,10 +1167,10 @@ def render_report(metrics):
               f"{TRACKING_MAX_ERROR_DEG:g} deg on both joints (`TRACKING_MAX_ERROR_DEG` in "
               "`setmembership.paper`; \"-\": horizon of 1 s, nothing after the start-up). *Wall*: the run's own "
               "time, after the warm-up.", "",
-              "| Controller | Centre | Actuator | Torque data | Horizon (s) | No blow-up | Tracks "
+              "| Controller | Centre | Scenario | Actuator | Torque data | Horizon (s) | No blow-up | Tracks "
               "| max \\|e\\| after 1 s (deg) "
               "| Peak torque (N m) | Falsifications / 0.5 s | End-of-interval error max (%) | Empty-set samples "
-              "| Wall (s) |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+              "| Wall (s) |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in runs:
         me = _vals(r["max_tracking_error_after_1s"])
         pk = _vals(r["peak_torque"])
@@ -989,7 +1178,7 @@ def render_report(metrics):
         ee = _vals(r["theta_rel_error_end_of_interval"])
         td = r["torque_data"] if r["uses_torque_data"] else f"({r['torque_data']}, unused)"
         lines.append("| " + " | ".join([
-            r["controller"], r["estimator"] or "-", _act(r["actuator_hz"]), td, f"{r['t_final']:g}",
+            r["controller"], r["estimator"] or "-", _scenario_name(r), _act(r["actuator_hz"]), td, f"{r['t_final']:g}",
             "yes" if r["stable"] else "**no**",
             "-" if r.get("tracks") is None else ("yes" if r["tracks"] else "**no**"),
             "/".join(f"{math.degrees(v):.2f}" for v in me) if len(me) == 2 else "-",
@@ -1015,7 +1204,9 @@ def render_report(metrics):
              "fig5_parameters.png": "the four parameter estimates against the true square wave (Fig. 5)",
              "fig6_falsifications.png": "falsification times, counts per interval and the cost of each centre "
                                         "computation (Fig. 6)",
-             "sets_projections.png": "ellipsoid against polytope, 2-D projections at a few instants"}
+             "sets_projections.png": "ellipsoid against polytope, 2-D projections at a few instants",
+             "payload.png": "slowly varying payload: true and estimated parameters over time, tracking errors "
+                            "(drift bound, auto_reset only, true parameter)"}
     written = [f for f in metrics.get("files", []) if f in about]  # only what this run wrote
     lines += ["", "## Figures", ""]
     lines += [f"* `{f}` -- {about[f]}" for f in written] or ["No figures were written in this run."]

@@ -1,8 +1,8 @@
 """Figures (the only module that imports matplotlib, lazily, with the Agg backend).
 
-* :func:`paper_figures` -- the reproduction's figures (Fig. 4, 5, 6 of the paper
-  and the ellipsoid-vs-polytope projections), from the runs of
-  :func:`setmembership.paper.reproduce`;
+* :func:`paper_figures` -- the reproduction's figures (Fig. 4, 5, 6 of the paper,
+  the ellipsoid-vs-polytope projections and the slowly varying payload), from
+  the runs of :func:`setmembership.paper.reproduce`;
 * :func:`compare_figure` -- the ellipsoid-vs-polytope comparison of
   :func:`setmembership.compare.compare`.
 
@@ -16,7 +16,7 @@ import os
 import numpy as np
 
 __all__ = ["paper_figures", "fig4_tracking", "fig5_parameters", "fig6_falsifications",
-           "sets_projections", "compare_figure"]
+           "sets_projections", "payload_figure", "compare_figure"]
 
 _COLOURS = {"ideal": "tab:blue", "20 Hz": "tab:orange", "5 Hz": "tab:green"}
 _PARAM_NAMES = [r"$\theta_1$ (kg m$^2$)", r"$\theta_2$ (kg m$^2$)", r"$\theta_3$ (kg m$^2$)",
@@ -323,6 +323,87 @@ def sets_projections(snapshots, path):
     return _save(fig, path)
 
 
+#: The runs of :func:`payload_figure` (labels as in ``setmembership.paper``), their names and styles.
+PAYLOAD_CURVES = (("unfalsified/ellipsoid-drift {act} applied (slowly varying payload)", "ellipsoid, drift bound",
+                   "tab:blue", "-", "drift"),
+                  ("unfalsified/ellipsoid {act} applied (slowly varying payload, auto_reset)",
+                   "ellipsoid, auto_reset only", "tab:orange", "-", "auto_reset"),
+                  ("computed-torque {act} applied (slowly varying payload)", "true parameter (floor)", "k", ":",
+                   "true"))
+
+
+def payload_figure(runs, path, actuator="ideal"):
+    """The slowly varying payload: true and estimated parameters over time, and the tracking errors.
+
+    Top four panels: the parameter in the loop of the unfalsified ellipsoid with
+    a drift bound and with ``auto_reset`` only, against the true parameter;
+    bottom: the tracking error of each joint for both and for computed torque
+    with the true parameter (the floor).
+
+    Parameters
+    ----------
+    runs : dict
+        Label -> :class:`~setmembership.simulate.SimulationResult` (labels of
+        :data:`PAYLOAD_CURVES`).
+    path : str
+        PNG file to write.
+    actuator : str
+        ``"ideal"``, ``"20 Hz"`` or ``"5 Hz"``.
+
+    Returns
+    -------
+    str or None
+        The file name; None when none of the runs is there.
+    """
+    present = [(runs.get(key.format(act=actuator)), name, col, ls, short)
+               for key, name, col, ls, short in PAYLOAD_CURVES]
+    present = [c for c in present if c[0] is not None and c[0].n_samples]
+    if not present:
+        return None
+    plt = _plt()
+    fig, axes = plt.subplots(3, 2, figsize=(10, 8.5), sharex=True)
+    pax = [axes[0, 0], axes[0, 1], axes[1, 0], axes[1, 1]]
+    truth = max((c[0] for c in present), key=lambda r: r.n_samples)
+    absent = [name for key, name, *_ in PAYLOAD_CURVES if runs.get(key.format(act=actuator)) is None]
+    drawn = {j: [] for j in range(6)}
+    for r, name, col, ls, short in present:
+        lab = name if r.stable else f"{name}: blew up at {r.t[-1]:.2f} s"
+        if short != "true":
+            for j in range(4):
+                pax[j].plot(r.t, r.theta[:, j], color=col, lw=0.8, label=lab)
+                drawn[j].append((short, r.theta[r.t >= 1.0, j]))
+        for j in range(2):
+            axes[2, j].plot(r.t, np.degrees(r.error[:, j]), color=col, ls=ls, lw=0.8, label=lab)
+            drawn[4 + j].append((short, np.degrees(r.error[r.t >= 1.0, j])))
+    for j in range(4):
+        pax[j].plot(truth.t, truth.theta_true[:, j], color="k", lw=1.0, ls="--", label="true")
+        hi = float(truth.theta_true[:, j].max())
+        lo = float(truth.theta_true[:, j].min())
+        pad = 0.5 * (hi - lo) + 0.5
+        pax[j].set_ylim(math.floor(lo - pad), math.ceil(hi + pad))
+        pax[j].set_ylabel(_PARAM_NAMES[j])
+        _clip_note(pax[j], drawn[j], "kg m$^2$", fmt="{:.1f}", head="after 1 s, ")
+    for j in range(2):
+        axes[2, j].set_ylabel(f"error joint {j + 1} (deg)")
+        axes[2, j].set_ylim(-6, 6)
+        _clip_note(axes[2, j], drawn[4 + j], "deg", fmt="{:.1f}", head="after 1 s, ",
+                   always="the start-up (first 1 s) leaves the axis")
+        axes[2, j].set_xlabel("time (s)")
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Slowly varying payload ({actuator} actuator): parameter in the loop vs the true parameter, "
+                 "and tracking errors" + (f"\n(not simulated: {', '.join(absent)})" if absent else ""), fontsize=10)
+    handles, labels = axes[2, 0].get_legend_handles_labels()
+    h2, l2 = pax[0].get_legend_handles_labels()
+    for h, lab in zip(h2, l2):
+        if lab not in labels:
+            handles.append(h)
+            labels.append(lab)
+    fig.legend(handles, labels, fontsize=7, ncol=4, loc="lower center")
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    return _save(fig, path)
+
+
 def paper_figures(runs, out, snapshots=None):
     """All figures of the reproduction.
 
@@ -345,6 +426,9 @@ def paper_figures(runs, out, snapshots=None):
              fig6_falsifications(runs, os.path.join(out, "fig6_falsifications.png"))]
     if snapshots:
         files.append(sets_projections(snapshots, os.path.join(out, "sets_projections.png")))
+    payload = payload_figure(runs, os.path.join(out, "payload.png"))
+    if payload is not None:
+        files.append(payload)
     return files
 
 

@@ -101,6 +101,9 @@ __all__ = [
     "TORQUE_DATA",
     "Scenario",
     "paper_scenario",
+    "payload_scenario",
+    "payload_profile",
+    "payload_drift_bound",
     "SimulationResult",
     "simulate",
     "SimulationError",
@@ -383,6 +386,114 @@ def paper_scenario(actuator_hz=None, torque_data="applied", t_final=5.0, sample_
     return Scenario(t_final=t_final, sample_time=sample_time, substeps=substeps,
                     actuator_tau=np.full(2, tau), switch_times=switch_times, thetas=thetas,
                     torque_data=torque_data, name=f"paper ({label} actuator, {torque_data} torque)")
+
+
+def payload_profile(t, me0=2.0, me1=20.0, t_ramp=5.0, amplitude=2.0, frequency=0.5):
+    """A slowly varying payload mass: a ramp plus a sinusoid, :math:`m_e(t) = m_0 + (m_1 - m_0) t/T + A\\sin 2\\pi f t`.
+
+    Parameters
+    ----------
+    t : array_like
+        Times (s).
+    me0, me1 : float
+        Mass at the start and (without the sinusoid) at ``t_ramp`` (kg).
+    t_ramp : float
+        Duration of the ramp (s).
+    amplitude, frequency : float
+        :math:`A` (kg) and :math:`f` (Hz) of the sinusoid.
+
+    Returns
+    -------
+    me : ndarray
+        Masses (kg), same shape as ``t``.
+    me_rate_max : float
+        A bound on :math:`|\\dot m_e|`: :math:`|m_1 - m_0|/T + 2\\pi f A` (kg/s).
+    """
+    t = np.asarray(t, dtype=float)
+    me = me0 + (me1 - me0) * t / t_ramp + amplitude * np.sin(2.0 * math.pi * frequency * t)
+    return me, abs(me1 - me0) / t_ramp + 2.0 * math.pi * frequency * abs(amplitude)
+
+
+def payload_drift_bound(scenario, margin=config.PAYLOAD_DRIFT_MARGIN):
+    """Drift bound per sample of a scenario whose true parameter changes at every sample.
+
+    :math:`\\delta_j = \\text{margin} \\cdot \\max_k |\\theta^*_{k+1, j} - \\theta^*_{k, j}|`,
+    the largest change of each parameter between consecutive samples. For a
+    payload entering the parameters through the plant's parameter map
+    :math:`\\theta = g(m_e)` (``payload_theta``; linear in the mass for the
+    two-link arm: :math:`\\partial\\theta/\\partial m_e = (l_{ce}^2 + l_1^2 + c,\\ l_{ce}^2 + c,\\
+    l_1 l_{ce}\\cos\\delta_e,\\ l_1 l_{ce}\\sin\\delta_e)` with :math:`c = dI_e/dm_e`), this is
+    :math:`|\\partial\\theta_j/\\partial m_e| \\max|\\dot m_e| T_s` up to the sampling of the
+    maximum; ``margin > 1`` covers that.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        One segment per sample (:func:`payload_scenario`).
+    margin : float
+        Factor ``>= 1``.
+
+    Returns
+    -------
+    ndarray (n_params,)
+    """
+    th = np.asarray(scenario.thetas, dtype=float)
+    if th.shape[0] < 2:
+        return np.zeros(th.shape[1])
+    return float(margin) * np.abs(np.diff(th, axis=0)).max(axis=0)
+
+
+def payload_scenario(actuator_hz=None, t_final=5.0, plant=None, profile=None, ie_per_kg=0.125,
+                     sample_time=config.DEFAULT_SAMPLE_TIME, substeps=4, **payload_kwargs):
+    """Tsao and Safonov's two-link arm with a slowly varying payload instead of the load switches.
+
+    The end-effector mass follows :func:`payload_profile` (default: a ramp from
+    2 to 20 kg over 5 s plus :math:`2 \\sin \\pi t` kg), with the inertia
+    :math:`I_e = 0.125\\, m_e` (the ratio of the paper's two loads); the true
+    parameter is ``plant.payload_theta`` of the mass at each sample (one
+    segment per sample, nothing is reset). Trajectory, disturbance and
+    actuators as in :func:`paper_scenario`.
+
+    Parameters
+    ----------
+    actuator_hz : None, float
+        Actuator corner frequency (``None``: ideal).
+    t_final : float
+        Horizon (s).
+    plant : TwoLinkArm, optional
+        Default: the paper's arm.
+    profile : callable, optional
+        ``profile(t) -> (me, me_rate_max)``; default :func:`payload_profile`
+        with ``payload_kwargs``.
+    ie_per_kg : float
+        :math:`I_e / m_e`.
+    sample_time : float
+    substeps : int
+    **payload_kwargs
+        Passed to :func:`payload_profile`.
+
+    Returns
+    -------
+    Scenario
+        With ``reset_on_switch=False``; its name says the profile.
+    """
+    plant = TwoLinkArm() if plant is None else plant
+    N = int(round(t_final / sample_time))
+    t = sample_time * np.arange(N)
+    if profile is None:
+        me, rate = payload_profile(t, **payload_kwargs)
+    else:
+        me, rate = profile(t)
+    me = np.asarray(me, dtype=float)
+    if not (np.isfinite(me).all() and (me >= 0).all()):
+        raise ValueError("profile: the payload mass must be finite and >= 0 at every sample")
+    thetas = np.array([plant.payload_theta(m, ie_per_kg * m) for m in me])
+    tau = actuator_tau(actuator_hz)
+    label = "ideal" if not tau else f"{actuator_hz:g} Hz"
+    return Scenario(t_final=t_final, sample_time=sample_time, substeps=substeps, actuator_tau=np.full(2, tau),
+                    switch_times=t[1:], thetas=thetas, reset_on_switch=False, plant=plant,
+                    name=f"slowly varying payload ({label} actuator, me {me.min():.1f}-{me.max():.1f} kg, "
+                         f"|dme/dt| <= {rate:.2f} kg/s)")
 
 
 # ---------------------------------------------------------------------------
