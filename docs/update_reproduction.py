@@ -20,7 +20,8 @@ import shutil
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-FIGURES = ("fig4_tracking.png", "fig5_parameters.png", "fig6_falsifications.png", "sets_projections.png")
+FIGURES = ("fig4_tracking.png", "fig5_parameters.png", "fig6_falsifications.png", "sets_projections.png",
+           "payload.png")
 HEAD = "<!-- written by: python docs/update_reproduction.py (from a setmembership reproduce run) -->\n\n"
 
 

@@ -21,6 +21,13 @@ the real-time factor (controller compute time / simulated time). The LP runs
 are the expensive ones; they are simulated over a shorter horizon
 (``lp_t_final``) and the table says so.
 
+A second, short experiment has a slowly varying payload instead of the
+switches (:func:`robot_payload_scenario`: the mass ramps up with a sinusoid on
+top, a new true parameter every sample): the unfalsified ellipsoid with the
+drift bound of :func:`setmembership.simulate.payload_drift_bound`, the
+ellipsoid with ``auto_reset`` only, and computed torque with the true
+parameter (:func:`robot_payload_controllers`).
+
 Compute time. For the LP and the validated centre it is the measured wall time
 of the centre computations plus that of feeding the strips to the estimator
 (``centre_costs``). The ellipsoid's work runs inside the compiled data step;
@@ -37,8 +44,8 @@ import time
 
 import numpy as np
 
-__all__ = ["robot_scenario", "robot_controllers", "run_robot", "render_table", "ROBOT_DEFAULTS",
-           "OUTPUT_FILES"]
+__all__ = ["robot_scenario", "robot_controllers", "robot_payload_scenario", "robot_payload_controllers",
+           "run_robot", "render_table", "ROBOT_DEFAULTS", "OUTPUT_FILES"]
 
 #: The experiment's settings per robot: disturbance amplitude per joint (N m, the
 #: strips' half-widths are twice these, as the paper's ``dbar = 2 |d|``), its
@@ -54,9 +61,11 @@ ROBOT_DEFAULTS = {
 }
 
 #: Files :func:`run_robot` writes.
-OUTPUT_FILES = ("robot_metrics.json", "robot_table.md", "robot_tracking.png", "robot_falsifications.png")
+OUTPUT_FILES = ("robot_metrics.json", "robot_table.md", "robot_tracking.png", "robot_falsifications.png",
+                "robot_payload.png")
 
 _CONTROLLERS = ("ellipsoid", "validated", "lp", "true-parameter")
+_PAYLOAD_CONTROLLERS = ("ellipsoid-drift", "ellipsoid-auto-reset", "true-parameter")
 
 
 def _settings(name):
@@ -139,6 +148,82 @@ def robot_controllers(arm, scenario):
     }
 
 
+def robot_payload_scenario(arm, t_final=2.0, payload=None, payload_com=None, wobble=0.2, frequency=1.0,
+                           substeps=2, settings=None):
+    """A slowly varying payload on ``arm``: :math:`m(t) = m_p (t / T + w \\sin 2\\pi f t)`, clipped at 0.
+
+    The mass ramps from 0 to ``payload`` over the horizon ``T`` with a
+    sinusoid of relative amplitude ``w`` on top, held at its centre of mass
+    ``payload_com`` on the last body; a new true parameter
+    (``arm.payload_theta``) at every sample, nothing is reset. Trajectory and
+    disturbance as in :func:`robot_scenario`.
+
+    Parameters
+    ----------
+    arm : URDFArm
+    t_final : float
+        Horizon ``T`` (s).
+    payload : float, optional
+        :math:`m_p` (kg); default from :data:`ROBOT_DEFAULTS`.
+    payload_com : array_like (3,), optional
+    wobble, frequency : float
+        :math:`w` and :math:`f` (Hz).
+    substeps : int
+    settings : dict, optional
+        Overrides of :data:`ROBOT_DEFAULTS` for this arm.
+
+    Returns
+    -------
+    Scenario
+    """
+    from .simulate import Scenario
+
+    base = robot_scenario(arm, t_final=t_final, payload=payload, payload_com=payload_com, substeps=substeps,
+                          settings=settings)
+    cfg = dict(_settings(arm.model.name))
+    cfg.update(settings or {})
+    mp = float(cfg["payload"] if payload is None else payload)
+    com = list(cfg["payload_com"] if payload_com is None else payload_com)
+    N = base.n_samples
+    t = base.sample_time * np.arange(N)
+    mass = np.maximum(mp * (t / base.t_final + float(wobble) * np.sin(2.0 * math.pi * float(frequency) * t)), 0.0)
+    rate = mp * (1.0 / base.t_final + 2.0 * math.pi * float(frequency) * abs(float(wobble)))
+    return Scenario(plant=arm, t_final=base.t_final, substeps=base.substeps, switch_times=t[1:],
+                    payloads=[{"mass": float(m), "com": com} for m in mass], reset_on_switch=False,
+                    q0=base.q0, trajectory_offset=base.trajectory_offset, trajectory_amplitude=base.trajectory_amplitude,
+                    disturbance_amplitude=base.disturbance_amplitude,
+                    disturbance_frequency=base.disturbance_frequency,
+                    name=f"{arm.model.name}: payload ramp 0 -> {mp:g} kg over {base.t_final:g} s with "
+                         f"{100 * float(wobble):g} % at {float(frequency):g} Hz, |dm/dt| <= {rate:.2f} kg/s")
+
+
+def robot_payload_controllers(arm, scenario):
+    """The controllers of the slowly varying payload experiment, as ``{name: controller}``.
+
+    ``"ellipsoid-drift"``: the unfalsified ellipsoid with the drift bound
+    :func:`setmembership.simulate.payload_drift_bound` of ``scenario`` (1.5
+    times the largest change of each base parameter between two samples);
+    ``"ellipsoid-auto-reset"``: without a drift bound, ``auto_reset=True``;
+    ``"true-parameter"``: computed torque with the true parameter of every
+    sample (the floor). Strips and prior as in :func:`robot_controllers`.
+    """
+    from .control import ComputedTorqueController, UnfalsifiedController
+    from .estimators.ellipsoid import EllipsoidEstimator
+    from .simulate import payload_drift_bound
+
+    lo, up = arm.physical_prior_box()
+    dbar = 2.0 * np.asarray(scenario.disturbance_amplitude)
+    kw = dict(dbar=dbar, plant=arm, prior_box=(lo, up))
+    delta = payload_drift_bound(scenario)
+    return {
+        "ellipsoid-drift": UnfalsifiedController(
+            EllipsoidEstimator.from_box(lo, up, on_inconsistent="status", drift=delta), **kw),
+        "ellipsoid-auto-reset": UnfalsifiedController(
+            EllipsoidEstimator.from_box(lo, up, on_inconsistent="status"), auto_reset=True, **kw),
+        "true-parameter": ComputedTorqueController(None, plant=arm),
+    }
+
+
 def _replay_cost(res, controller):
     """Wall time (s) of the ellipsoid's updates of run ``res``, replayed through a fresh copy of its estimator."""
     est = controller.estimator.copy()
@@ -202,6 +287,24 @@ def _metrics(name, res, controller, t_final_full):
     return m
 
 
+def _payload_metrics(name, res):
+    """Metrics of a slowly varying payload run (no intervals: one segment per sample)."""
+    err = res.error
+    after = res.t >= 0.5 - 1e-12
+    rel = res.relative_parameter_error()
+    ok = after.any() and res.stable
+    return {"controller": name, "t_final": res.scenario.t_final, "stable": bool(res.stable), "message": res.message,
+            "samples": res.n_samples,
+            "rms_tracking_error": [float(v) for v in np.sqrt(np.mean(err ** 2, axis=0))],
+            "max_tracking_error_after_first_interval":
+                [float(v) for v in np.abs(err[after]).max(axis=0)] if ok else None,
+            "falsifications": int(res.falsification_times.size),
+            "empty_set_samples": int(res.inconsistent_times.size),
+            "theta_rel_error_median_after_first_interval": float(np.median(rel[after])) if ok else None,
+            "theta_rel_error_max_after_first_interval": float(rel[after].max()) if ok else None,
+            "wall_time_s": float(res.wall_time_s)}
+
+
 def _fmt(x, fmt):
     return "-" if x is None else fmt.format(x)
 
@@ -238,10 +341,27 @@ def render_table(metrics):
     lines += ["", "Compute: " + "; ".join(f"{m['controller']}: {m['compute_kind']}" for m in runs) + ".",
               "Real-time factor = controller compute time / simulated time (above 1: the controller cannot keep "
               "up with the 1 kHz loop); the simulation of the arm itself is not counted.", ""]
+    pay = metrics.get("payload")
+    if pay:
+        lines += [f"Slowly varying payload: {pay['scenario']}; drift bound per sample: 1.5 times the largest change "
+                  "of each base parameter between two samples (largest entry "
+                  f"{max(pay['drift']):.3g}). Parameter errors are relative, after the first 0.5 s.", "",
+                  "| controller | horizon (s) | stable | RMS tracking error, worst joint (mrad) "
+                  "| max error after 0.5 s, worst joint (mrad) | falsifications | empty-set samples "
+                  "| parameter error median / max (%) |", "|---|---|---|---|---|---|---|---|"]
+        for m in pay["runs"]:
+            mx = m["max_tracking_error_after_first_interval"]
+            med, top = m["theta_rel_error_median_after_first_interval"], m["theta_rel_error_max_after_first_interval"]
+            par = "-" if m["controller"] == "true-parameter" or med is None else f"{100 * med:.1f} / {100 * top:.0f}"
+            lines.append(f"| {m['controller']} | {m['t_final']:g} | {'yes' if m['stable'] else 'no'} "
+                         f"| {1e3 * max(m['rms_tracking_error']):.2f} | {_fmt(None if mx is None else 1e3 * max(mx), '{:.2f}')} "
+                         f"| {m['falsifications'] if m['controller'] != 'true-parameter' else '-'} "
+                         f"| {m['empty_set_samples']} | {par} |")
+        lines.append("")
     return "\n".join(lines)
 
 
-def _figures(out, results, metrics):
+def _figures(out, results, metrics, payload_results=None):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -276,10 +396,28 @@ def _figures(out, results, metrics):
     fig.tight_layout()
     fig.savefig(os.path.join(out, "robot_falsifications.png"), dpi=110)
     plt.close(fig)
+    if payload_results:
+        fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+        for name, res in payload_results.items():
+            axes[0].plot(res.t, 1e3 * np.linalg.norm(res.error, axis=1), label=name, lw=0.8)
+            if name != "true-parameter":
+                axes[1].plot(res.t, res.relative_parameter_error(), label=name, lw=0.8)
+        axes[0].set_ylabel("|q_d - q| (mrad)")
+        axes[0].set_yscale("log")
+        axes[1].set_ylabel("relative parameter error")
+        axes[1].set_yscale("log")
+        axes[1].set_xlabel("t (s)")
+        for ax in axes:
+            ax.grid(alpha=0.3)
+        axes[0].legend(loc="lower right", ncol=3, fontsize=8)
+        fig.suptitle(f"{metrics['robot']}: {metrics['payload']['scenario']}", fontsize=9)
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, "robot_payload.png"), dpi=110)
+        plt.close(fig)
 
 
 def run_robot(name="ur5", out="results_robot", t_final=2.0, lp_t_final=0.6, figures=True, progress=None,
-              controllers=_CONTROLLERS):
+              controllers=_CONTROLLERS, payload_t_final=2.0):
     """Run the load-switching experiment on a robot of ``example-robot-data`` and write its outputs.
 
     Parameters
@@ -301,6 +439,10 @@ def run_robot(name="ur5", out="results_robot", t_final=2.0, lp_t_final=0.6, figu
         ``progress(text)`` before each run.
     controllers : sequence of str
         A subset of ``("ellipsoid", "validated", "lp", "true-parameter")``.
+    payload_t_final : float
+        Horizon of the slowly varying payload experiment (s,
+        :func:`robot_payload_scenario`, :func:`robot_payload_controllers`);
+        0 skips it.
 
     Returns
     -------
@@ -316,14 +458,17 @@ def run_robot(name="ur5", out="results_robot", t_final=2.0, lp_t_final=0.6, figu
     lp_t_final = min(float(lp_t_final), t_final)
     if not (t_final > 0 and lp_t_final > 0):
         raise ValueError("t_final and lp_t_final must be > 0")
+    payload_t_final = float(payload_t_final)
+    if not (payload_t_final >= 0 and math.isfinite(payload_t_final)):
+        raise ValueError(f"payload_t_final must be finite and >= 0, got {payload_t_final}")
     from .compare import OutputDirectory
 
     arm = URDFArm.from_example(name)
     with OutputDirectory(out, OUTPUT_FILES) as tmp:  # fails here, before computing, if out is not usable
-        return _run_into(tmp, arm, name, t_final, lp_t_final, figures, progress, controllers)
+        return _run_into(tmp, arm, name, t_final, lp_t_final, figures, progress, controllers, payload_t_final)
 
 
-def _run_into(out, arm, name, t_final, lp_t_final, figures, progress, controllers):
+def _run_into(out, arm, name, t_final, lp_t_final, figures, progress, controllers, payload_t_final=0.0):
     from .simulate import simulate
 
     t_start = time.perf_counter()
@@ -343,14 +488,32 @@ def _run_into(out, arm, name, t_final, lp_t_final, figures, progress, controller
         res = simulate(sc, ctl)
         results[c] = res
         runs.append(_metrics(c, res, ctl, t_final))
+    payload_results = {}
+    payload = None
+    if payload_t_final > 0:
+        from .simulate import payload_drift_bound
+
+        warm = robot_payload_scenario(arm, t_final=0.01)
+        for ctl in robot_payload_controllers(arm, warm).values():
+            simulate(warm, ctl)
+        psc = robot_payload_scenario(arm, t_final=payload_t_final)
+        pruns = []
+        for c, ctl in robot_payload_controllers(arm, psc).items():
+            if progress is not None:
+                progress(f"{name}: slowly varying payload, {c}, {psc.t_final:g} s")
+            res = simulate(psc, ctl)
+            payload_results[c] = res
+            pruns.append(_payload_metrics(c, res))
+        payload = {"scenario": psc.name, "drift": [float(v) for v in payload_drift_bound(psc)], "runs": pruns}
+    files = [f for f in OUTPUT_FILES if (figures or not f.endswith(".png"))
+             and (payload is not None or f != "robot_payload.png")]
     metrics = {"robot": name, "n_dof": arm.n_dof, "n_params": arm.n_params, "scenario": full.name,
                "dbar": [float(v) for v in 2.0 * full.disturbance_amplitude], "sample_time_s": full.sample_time,
-               "runs": runs, "wall_time_s": time.perf_counter() - t_start,
-               "files": [f for f in OUTPUT_FILES if figures or not f.endswith(".png")]}
+               "runs": runs, "payload": payload, "wall_time_s": time.perf_counter() - t_start, "files": files}
     with open(os.path.join(out, "robot_metrics.json"), "w") as fh:
         json.dump(metrics, fh, indent=1)
     with open(os.path.join(out, "robot_table.md"), "w") as fh:
         fh.write(render_table(metrics))
     if figures:
-        _figures(out, results, metrics)
+        _figures(out, results, metrics, payload_results)
     return metrics

@@ -234,3 +234,78 @@ def test_runs_and_claim_without_known_switch_times():
     for r in runs[-3:]:
         r["theta_rel_error_end_of_interval"] = [0.01] * 10
     assert _verdict(runs, "Fig. 5 without known switch times")[0] == "reproduced"
+
+
+def test_run_specs_have_the_payload_and_exact_polytope_runs():
+    specs = paper.run_specs()
+    payload = [s for s in specs if s["scenario"] == "payload"]
+    kinds = {(s["controller"], s["estimator"], s["auto_reset"]) for s in payload}
+    assert kinds == {("unfalsified", "ellipsoid-drift", False), ("unfalsified", "ellipsoid", True),
+                     ("computed-torque", None, False)}
+    assert {s["actuator_hz"] for s in payload} == {None, 20, 5}
+    exact = [s for s in specs if s["estimator"] == "exact"]
+    assert {s["actuator_hz"] for s in exact} == {None, 20, 5} and all(s["torque_data"] == "applied" for s in exact)
+    # the quick run keeps them, on its short horizon
+    quick = paper.run_specs(quick=True)
+    assert any(s["scenario"] == "payload" for s in quick)
+    assert all(s["t_final"] == paper.SHORT_T_FINAL for s in quick)
+    labels = [paper._label(s) for s in specs]
+    assert len(labels) == len(set(labels))  # every run has its own label (figures look runs up by it)
+
+
+def test_payload_run_metrics_and_drift_bound():
+    spec = {"controller": "unfalsified", "estimator": "ellipsoid-drift", "actuator_hz": 20, "torque_data": "applied",
+            "t_final": 1.3, "shortened": True, "heavy": False, "switch_times": "none", "scenario": "payload",
+            "auto_reset": False}
+    res, extra = paper.run_one(spec)
+    assert extra["error"] is None and res.stable
+    m = paper.run_metrics(spec, res, extra)
+    assert m["scenario"] == "payload" and m["empty_set_samples"] == 0  # the drift bound holds the true parameter
+    assert m["theta_rel_error_median_after_1s"] is not None and m["switch_detection_delay_samples"] is None
+    json.dumps(m, allow_nan=False)
+    for key in ("theta_rel_error_median_after_1s", "theta_rel_error_max_after_1s", "estimator_compute_s",
+                "switch_detection_delay_samples"):
+        assert key in paper.UNITS
+    # the same run without the drift bound loses its set to the moving parameter
+    no_drift = dict(spec, estimator="ellipsoid", auto_reset=True)
+    m2 = paper.run_metrics(no_drift, *paper.run_one(no_drift))
+    assert m2["empty_set_samples"] > 0
+
+
+def _payload_runs(drift_err, reset_err, drift_empty=0):
+    runs = []
+    for hz in (None, 20, 5):
+        base = dict(switch_times="none", scenario="payload", theta_rel_error_median_after_1s=0.04,
+                    theta_rel_error_max_after_1s=1.0)
+        runs.append(_run("unfalsified", "ellipsoid-drift", hz, max_tracking_error_after_1s=[drift_err] * 2,
+                         empty_set_samples=drift_empty, **base))
+        runs.append(_run("unfalsified", "ellipsoid", hz, max_tracking_error_after_1s=[reset_err] * 2,
+                         empty_set_samples=50, auto_reset=True, **base))
+        runs.append(_run("computed-torque", None, hz, max_tracking_error_after_1s=[0.001] * 2, **base))
+    return runs
+
+
+def test_payload_claim_follows_the_numbers():
+    runs = _paperlike() + _payload_runs(0.02, 0.05)
+    v, c = _verdict(runs, "Slowly varying payload")
+    assert v == "reproduced" and "drift bound max |e| 1.15 deg" in c["measured"] and "0 empty sets" in c["measured"]
+    assert _verdict(_paperlike() + _payload_runs(0.05, 0.02), "Slowly varying payload")[0] == "not reproduced"
+    assert _verdict(_paperlike() + _payload_runs(0.02, 0.05, drift_empty=3), "Slowly varying payload")[0] \
+        == "not reproduced"
+    # payload runs are never taken for the load-switching ones (same controller and estimator)
+    assert paper._find(runs, "unfalsified", "ellipsoid", 5).get("scenario", "paper") == "paper"
+    assert paper._find(runs, "unfalsified", "ellipsoid", 5, switch_times="none", scenario="payload")["auto_reset"]
+
+
+def test_exact_polytope_claim_compares_with_the_lp():
+    runs = _paperlike()
+    for hz in (None, 20, 5):
+        runs.append(_run("unfalsified", "exact", hz, estimator_compute_s=1.0))
+    for r in runs:
+        if r["estimator"] == "lp":
+            r["estimator_compute_s"] = 2.0
+    v, c = _verdict(runs, "The exact recursive polytope")
+    assert v == "reproduced" and "ratio 0.50" in c["measured"] and "yes" in c["measured"]
+    runs[-1]["falsifications_per_interval"] = [11] * 10  # 5 Hz differs from its LP run
+    v, c = _verdict(runs, "The exact recursive polytope")
+    assert v == "partly" and "5 Hz: same falsification counts per interval no" in c["measured"]

@@ -264,3 +264,35 @@ def test_exact_recursive_polytope_in_the_loop_decides_like_the_all_strips_lp():
     assert all(r.stable for r in runs)
     np.testing.assert_array_equal(runs[0].falsification_times, runs[1].falsification_times)
     np.testing.assert_allclose(runs[0].theta, runs[1].theta, rtol=1e-4, atol=1e-4)
+
+
+def test_payload_scenario_and_its_drift_bound():
+    from setmembership import EllipsoidEstimator, config
+    from setmembership.control import UnfalsifiedController, physical_prior
+    from setmembership.plants.two_link import TwoLinkArm
+    from setmembership.simulate import payload_drift_bound, payload_profile, payload_scenario, simulate
+
+    sc = payload_scenario(actuator_hz=20, t_final=1.5)
+    assert sc.n_samples == 1500 and sc.thetas.shape == (1500, 4) and not sc.reset_on_switch
+    me, rate = payload_profile(sc.sample_time * np.arange(sc.n_samples))
+    np.testing.assert_allclose(sc.thetas[700], TwoLinkArm.payload_theta(me[700], 0.125 * me[700]))
+    np.testing.assert_allclose(sc.theta_true(0.7), sc.thetas[700])
+    assert rate == pytest.approx(18.0 / 5.0 + 2.0 * np.pi)
+    # the parameter map is linear in the mass: the bound is |dtheta/dme| max|dme/dt| Ts (sampled), times the margin
+    dth = TwoLinkArm.payload_theta(1.0, 0.125) - TwoLinkArm.payload_theta(0.0, 0.0)
+    delta = payload_drift_bound(sc)
+    assert np.all(delta <= config.PAYLOAD_DRIFT_MARGIN * np.abs(dth) * rate * sc.sample_time * (1 + 1e-9))
+    assert np.all(delta >= 0.9 * config.PAYLOAD_DRIFT_MARGIN * np.abs(dth) * rate * sc.sample_time)
+    # with it the ellipsoid never loses the moving true parameter; without it the set empties
+    lo, up = physical_prior()
+    est = EllipsoidEstimator.from_box(lo, up, on_inconsistent="status", drift=delta)
+    res = simulate(sc, UnfalsifiedController(est))
+    assert res.stable and res.inconsistent_times.size == 0
+    assert est.contains(sc.thetas[-1])
+    res0 = simulate(sc, UnfalsifiedController(EllipsoidEstimator.from_box(lo, up, on_inconsistent="status"),
+                                              auto_reset=True))
+    assert res0.inconsistent_times.size > 0
+    with pytest.raises(ValueError, match="profile"):
+        payload_scenario(t_final=0.1, profile=lambda t: (np.full(t.shape, -1.0), 0.0))
+    with pytest.raises(ValueError, match="profile"):
+        payload_scenario(t_final=0.1, profile=lambda t: (np.full(t.shape, np.nan), 0.0))
