@@ -206,6 +206,17 @@ def robot_payload_controllers(arm, scenario):
     ``"ellipsoid-auto-reset"``: without a drift bound, ``auto_reset=True``;
     ``"true-parameter"``: computed torque with the true parameter of every
     sample (the floor). Strips and prior as in :func:`robot_controllers`.
+
+    Parameters
+    ----------
+    arm : URDFArm
+    scenario : Scenario
+        From :func:`robot_payload_scenario` (its true parameters give the
+        drift bound, its disturbance the strips' half-widths).
+
+    Returns
+    -------
+    dict
     """
     from .control import ComputedTorqueController, UnfalsifiedController
     from .estimators.ellipsoid import EllipsoidEstimator
@@ -417,7 +428,7 @@ def _figures(out, results, metrics, payload_results=None):
 
 
 def run_robot(name="ur5", out="results_robot", t_final=2.0, lp_t_final=0.6, figures=True, progress=None,
-              controllers=_CONTROLLERS, payload_t_final=2.0):
+              controllers=_CONTROLLERS, payload_t_final=None):
     """Run the load-switching experiment on a robot of ``example-robot-data`` and write its outputs.
 
     Parameters
@@ -439,10 +450,10 @@ def run_robot(name="ur5", out="results_robot", t_final=2.0, lp_t_final=0.6, figu
         ``progress(text)`` before each run.
     controllers : sequence of str
         A subset of ``("ellipsoid", "validated", "lp", "true-parameter")``.
-    payload_t_final : float
+    payload_t_final : float, optional
         Horizon of the slowly varying payload experiment (s,
-        :func:`robot_payload_scenario`, :func:`robot_payload_controllers`);
-        0 skips it.
+        :func:`robot_payload_scenario`, :func:`robot_payload_controllers`;
+        default ``t_final``); 0 skips it.
 
     Returns
     -------
@@ -458,7 +469,7 @@ def run_robot(name="ur5", out="results_robot", t_final=2.0, lp_t_final=0.6, figu
     lp_t_final = min(float(lp_t_final), t_final)
     if not (t_final > 0 and lp_t_final > 0):
         raise ValueError("t_final and lp_t_final must be > 0")
-    payload_t_final = float(payload_t_final)
+    payload_t_final = t_final if payload_t_final is None else float(payload_t_final)
     if not (payload_t_final >= 0 and math.isfinite(payload_t_final)):
         raise ValueError(f"payload_t_final must be finite and >= 0, got {payload_t_final}")
     from .compare import OutputDirectory

@@ -118,6 +118,29 @@ def test_robot_command_writes_table_and_metrics(tmp_path):
     assert (out / "robot_table.md").read_text() == render_table(m)
     lp = m["runs"][2]
     assert lp["shortened"] and lp["compute_ms_per_falsification"] > 0 and lp["real_time_factor"] > 0
+    # the slowly varying payload experiment, over the same horizon by default
+    pay = m["payload"]
+    assert [r["controller"] for r in pay["runs"]] == ["ellipsoid-drift", "ellipsoid-auto-reset", "true-parameter"]
+    assert all(r["stable"] and r["t_final"] == 0.55 for r in pay["runs"])
+    assert pay["runs"][0]["empty_set_samples"] == 0  # the drift bound holds the moving true parameter
+    assert "Slowly varying payload" in (out / "robot_table.md").read_text()
+
+
+@needs_examples
+def test_robot_payload_scenario_moves_the_base_parameters(ur5):
+    from setmembership.robot import robot_payload_controllers, robot_payload_scenario
+    from setmembership.simulate import payload_drift_bound
+
+    sc = robot_payload_scenario(ur5, t_final=0.2, payload=2.0, wobble=0.1, frequency=1.0)
+    assert sc.thetas.shape == (200, 36) and not sc.reset_on_switch
+    t = 0.15
+    mass = 2.0 * (t / 0.2 + 0.1 * np.sin(2 * np.pi * t))
+    np.testing.assert_allclose(sc.thetas[150], ur5.payload_theta(mass, [0.0, 0.0, 0.05]), rtol=1e-12, atol=1e-12)
+    delta = payload_drift_bound(sc)
+    assert delta.shape == (36,) and delta.max() > 0 and np.all(delta >= 0)
+    ctls = robot_payload_controllers(ur5, sc)
+    np.testing.assert_array_equal(ctls["ellipsoid-drift"].estimator.drift, delta)
+    assert ctls["ellipsoid-auto-reset"].auto_reset and ctls["ellipsoid-auto-reset"].estimator.drift is None
 
 
 def test_docs_table_is_the_commands_output():
