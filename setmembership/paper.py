@@ -158,8 +158,9 @@ def run_specs(quick=False, t_final=5.0):
     Parameters
     ----------
     quick : bool
-        Smoke run: every controller and actuator, applied torque only for the
-        LP/validated/Kalman runs, horizon :data:`SHORT_T_FINAL`.
+        Smoke run: every controller and actuator of the paper, applied torque
+        only for the LP/validated/Kalman runs, horizon :data:`SHORT_T_FINAL`;
+        without the slowly varying payload and exact polytope runs.
     t_final : float
         Horizon of the full runs (s).
 
@@ -202,6 +203,8 @@ def run_specs(quick=False, t_final=5.0):
         # the controller is not told when the load switches: a jump shows as an empty set,
         # which resets the estimator (auto_reset)
         add("unfalsified", "ellipsoid", hz, "applied", t_final, False, switch_times="unknown")
+        if quick:  # the smoke run keeps to the paper's runs
+            continue
         # a slowly varying payload: drift bound, auto_reset only, the true parameter (the floor)
         add("unfalsified", "ellipsoid-drift", hz, "applied", t_final, False, switch_times="none",
             scenario="payload", auto_reset=False)
@@ -219,7 +222,7 @@ def run_specs(quick=False, t_final=5.0):
             add("kalman", None, hz, td, tf, True)
             add("unfalsified", "validated", hz, td, tf, True)
             add("unfalsified", "lp", hz, td, tf, True)
-            if td == "applied":
+            if td == "applied" and not quick:
                 add("unfalsified", "exact", hz, td, tf, True)
     # the longest first on the pool
     order = {"exact": 0, "lp": 1, "validated": 2, None: 3, "ellipsoid": 4}

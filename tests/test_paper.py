@@ -245,9 +245,9 @@ def test_run_specs_have_the_payload_and_exact_polytope_runs():
     assert {s["actuator_hz"] for s in payload} == {None, 20, 5}
     exact = [s for s in specs if s["estimator"] == "exact"]
     assert {s["actuator_hz"] for s in exact} == {None, 20, 5} and all(s["torque_data"] == "applied" for s in exact)
-    # the quick run keeps them, on its short horizon
+    # the smoke run (CI) keeps to the paper's runs
     quick = paper.run_specs(quick=True)
-    assert any(s["scenario"] == "payload" for s in quick)
+    assert not any(s["scenario"] == "payload" or s["estimator"] == "exact" for s in quick)
     assert all(s["t_final"] == paper.SHORT_T_FINAL for s in quick)
     labels = [paper._label(s) for s in specs]
     assert len(labels) == len(set(labels))  # every run has its own label (figures look runs up by it)
