@@ -13,7 +13,14 @@ three actuators of the paper (ideal, 20 Hz, 5 Hz) with
 * a Kalman-filter certainty-equivalence baseline (filterpy),
 
 each with both readings of the torque data (``"applied"``: the actuator's
-output; ``"commanded"``: the controller's output), and writes
+output; ``"commanded"``: the controller's output); beyond the paper, with the
+applied torque: the ellipsoid without known switch times (``auto_reset``), the
+exact recursive polytope
+(:class:`~setmembership.estimators.exact_polytope.ExactPolytopeEstimator`)
+next to the LP, and a slowly varying payload
+(:func:`~setmembership.simulate.payload_scenario`: the ellipsoid with a drift
+bound, with ``auto_reset`` only, and computed torque with the true
+parameter). It writes
 
 * ``metrics.json`` -- one entry per run (see :func:`run_metrics`), with
   ``null`` wherever a number does not exist (an interval never reached because

@@ -9,7 +9,7 @@ from setmembership.control import UnfalsifiedController, physical_prior
 from setmembership.control import switching as sw
 from setmembership.estimators.ellipsoid import EllipsoidEstimator
 from setmembership.plants.two_link import TwoLinkArm
-from setmembership.simulate import Scenario, paper_scenario, simulate
+from setmembership.simulate import Scenario, paper_scenario, payload_drift_bound, payload_scenario, simulate
 
 LO, UP = physical_prior()
 
@@ -77,6 +77,35 @@ def test_compiled_and_python_paths_decide_identically(hz, torque, auto_reset, ea
         assert compiled.inconsistent_times  # the empty-set path was exercised
     if auto_reset:
         assert compiled.inconsistent_times and not compiled.reset_times
+
+
+@pytest.mark.parametrize("auto_reset, margin", [(False, 1.5), (True, 1.5), (True, 0.05)])
+def test_compiled_and_python_paths_decide_identically_with_a_drift_bound(auto_reset, margin):
+    """The slowly varying payload with a drifting ellipsoid: the drift step once per sample on both paths
+    (a bound too small, margin 0.05, empties the set and exercises the restarts with their drift steps)."""
+    sc = payload_scenario(actuator_hz=20, t_final=0.8)
+    delta = payload_drift_bound(sc, margin=margin)
+
+    def drifting(**kw):
+        return UnfalsifiedController(EllipsoidEstimator.from_box(LO, UP, on_inconsistent="status", drift=delta),
+                                     auto_reset=auto_reset, **kw)
+
+    compiled = drifting()
+    res = simulate(sc, compiled)
+    assert res.stable, res.message
+    python = drifting()
+    thetas, fals = replay(res, python)
+    np.testing.assert_array_equal(fals, res.falsified)
+    np.testing.assert_array_equal(thetas, res.theta)
+    assert python.falsification_times == compiled.falsification_times
+    assert python.inconsistent_times == compiled.inconsistent_times
+    np.testing.assert_array_equal(python.estimator.center, compiled.estimator.center)
+    np.testing.assert_array_equal(python.estimator.ud, compiled.estimator.ud)
+    if margin < 1:
+        assert compiled.inconsistent_times  # the restarts were exercised, with re-applied samples:
+        assert not np.array_equal(simulate(sc, drifting(replay_samples=0)).theta, res.theta)
+    else:
+        assert not compiled.inconsistent_times  # a valid bound never loses the moving parameter
 
 
 def test_step_functions_delay_freeze_and_reset():

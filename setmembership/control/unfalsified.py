@@ -585,7 +585,9 @@ class UnfalsifiedController:
         Rows with the same time are one sample. With ``auto_reset`` an
         inconsistent row restarts the estimator with its sample and re-applies
         the most recent samples (this call's and the previous calls', see the
-        class Notes), as the compiled loop does.
+        class Notes), as the compiled loop does. An estimator with a drift
+        option (``estimator.drift`` not None) gets one sample per call, so that
+        its drift step comes once per sample, as in the compiled loop.
         """
         Phi = np.ascontiguousarray(Phi, dtype=float)
         y = np.ascontiguousarray(y, dtype=float)
@@ -593,17 +595,34 @@ class UnfalsifiedController:
         m = Phi.shape[0]
         self.state = sw.grow_switch_state(self.state, m)
         bounds = np.ascontiguousarray(np.resize(self.dbar, m))
+        if getattr(self.estimator, "drift", None) is None or m == 0:
+            statuses = self._feed_rows(Phi, y, bounds, times)
+            if self.auto_reset:
+                self._remember(Phi, y, bounds, times)
+            return statuses
+        statuses = np.empty(m, dtype=np.int8)
+        starts = np.flatnonzero(np.r_[True, times[1:] != times[:-1]])
+        for a, b in zip(starts, np.r_[starts[1:], m]):
+            statuses[a:b] = self._feed_rows(Phi[a:b], y[a:b], bounds[a:b], times[a:b])
+            if self.auto_reset:
+                self._remember(Phi[a:b], y[a:b], bounds[a:b], times[a:b])
+        return statuses
+
+    def _feed_rows(self, Phi, y, bounds, times):
+        """:meth:`feed` on prepared arrays (one sample at a time for a drifting estimator)."""
+        m = Phi.shape[0]
         statuses = np.empty(m, dtype=np.int8)
         est = self.estimator
+        kw = self._sample_kw(m)
         i = 0
         while i < m:
             try:
-                st = np.asarray(est.update_batch(Phi[i:], y[i:], bounds[i:]), dtype=np.int8)
+                st = np.asarray(est.update_batch(Phi[i:], y[i:], bounds[i:], **kw), dtype=np.int8)
             except InconsistentDataError as err:
                 # state rolled back to before the call; rows before err.row are consistent
                 j = i + int(err.row)
                 if j > i:
-                    statuses[i:j] = np.asarray(est.update_batch(Phi[i:j], y[i:j], bounds[i:j]),
+                    statuses[i:j] = np.asarray(est.update_batch(Phi[i:j], y[i:j], bounds[i:j], **kw),
                                                dtype=np.int8)
                 if self.auto_reset:
                     i = self._restart_and_replay(Phi, y, bounds, times, j, statuses)
@@ -625,8 +644,6 @@ class UnfalsifiedController:
             for r in bad:
                 sw.log_inconsistent(self.state.flags[0], self.state.incons_log, float(times[i + r]))
             break
-        if self.auto_reset:
-            self._remember(Phi, y, bounds, times)
         return statuses
 
     # ------------------------------------------------ restart with re-application
@@ -729,15 +746,9 @@ class UnfalsifiedController:
         return np.clip(np.asarray(th, dtype=float), self.prior_lower, self.prior_upper)
 
     def _handle_inconsistent_row(self, phi, y, bound, t):
+        # without auto_reset: the row is skipped and logged (auto_reset: _restart_and_replay)
         sw.log_inconsistent(self.state.flags[0], self.state.incons_log, float(t))
-        if not self.auto_reset:
-            return _INCONSISTENT
-        self._reset_estimator()
-        try:
-            code = int(self.estimator.update(phi, float(y), float(bound)))
-        except InconsistentDataError:
-            return _INCONSISTENT
-        return _RESET if code != _INCONSISTENT else _INCONSISTENT
+        return _INCONSISTENT
 
     def _centre_method(self):
         return default_centre(self.estimator) if self.centre == "auto" else self.centre
