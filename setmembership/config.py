@@ -242,3 +242,21 @@ SMALL_LP_DEGENERATE_RTOL = 1e-9
 
 #: Small LP solver: iteration cap, this times ``rows + variables``.
 SMALL_LP_MAX_ITER_FACTOR = 20
+
+#: Unfalsified control with ``auto_reset``: when a strip empties the set and the
+#: estimator restarts from its prior (a load jump found from the data alone), the
+#: restarted set takes the offending sample and then re-applies up to this many
+#: of the most recent samples, newest first, stopping at the first one that is
+#: inconsistent with it (that sample predates the jump) and never before the last
+#: reset or restart. The samples between the jump and its detection are thus not
+#: lost. 0: no re-application (the restarted set starts from the offending sample).
+AUTO_RESET_REPLAY_SAMPLES = 100
+
+__all__ += ["AUTO_RESET_REPLAY_SAMPLES"]
+
+#: Slowly varying payload: the drift bound per sample is this factor times the
+#: largest change of each true parameter between consecutive samples
+#: (``simulate.payload_drift_bound``).
+PAYLOAD_DRIFT_MARGIN = 1.5
+
+__all__ += ["PAYLOAD_DRIFT_MARGIN"]

@@ -38,8 +38,9 @@ Traps handled (known traps of the paper's scenario):
   produces a bogus parameter. The event is recorded (:attr:`inconsistent_times`)
   and, by default, the offending strip is skipped: the parameter in the loop is
   kept, the set keeps the data it had. With ``auto_reset=True`` the estimator
-  instead goes back to the prior and restarts from the offending sample (a
-  sudden load change detected from the data alone).
+  instead goes back to the prior, restarts from the offending sample and the
+  most recent ones, and its centre enters the loop (a sudden load change
+  detected from the data alone).
 * **Centres near 0 / outside the physics.** Every centre is clipped into
   ``prior_box`` (default the plant's ``physical_prior_box()``; for the
   two-link arm ``th1 >= 0.2``, ``th2 >= 0.1``), so the parameter in the loop
@@ -168,8 +169,10 @@ class UnfalsifiedController:
         While a computation is pending, further falsifications start no new one.
     auto_reset : bool
         When a strip misses the set: ``False`` (default) skip the strip and keep
-        the set; ``True`` reset the estimator to its prior and apply the strip
-        there. Either way the event is recorded in :attr:`inconsistent_times`.
+        the set; ``True`` restart the estimator from its prior with the
+        offending sample and re-apply the most recent samples (see
+        ``replay_samples``). Either way the event is recorded in
+        :attr:`inconsistent_times`.
     switching : str
         One of :data:`SWITCHING_RULES`.
     centre : str
@@ -200,6 +203,10 @@ class UnfalsifiedController:
     plant : MechanicalPlant, optional
         The plant whose regressor gives the strips and the computed torque
         :math:`Y(q, \\dot q, v)\\theta` (default: Tsao and Safonov's two-link arm).
+    replay_samples : int
+        With ``auto_reset``: after a restart, re-apply up to this many of the
+        most recent samples, newest first (default
+        :data:`config.AUTO_RESET_REPLAY_SAMPLES`; 0: none). See Notes.
 
     Attributes
     ----------
@@ -232,13 +239,40 @@ class UnfalsifiedController:
     contradict the model class (wrong torque data, a load change the reset
     schedule does not know, a ``dbar`` that is too small), so no centre
     computed from them can be trusted. The controller then (1) records the
-    sample in :attr:`inconsistent_times`; (2) puts the safe parameter
-    ``theta_fallback`` in the loop from the next sample on (not the parameter
-    in the loop: it was computed from the data now found contradictory); (3)
-    without ``auto_reset``, skips the offending strip, gives the estimator no
-    more data and suspends switching (:attr:`frozen`) until the next reset;
-    with ``auto_reset``, restarts the estimator from the offending sample and
-    goes on switching. A computed-torque law with a fixed, physical parameter
+    sample in :attr:`inconsistent_times`; without ``auto_reset`` it (2) puts
+    the safe parameter ``theta_fallback`` in the loop from the next sample on
+    (not the parameter in the loop: it was computed from the data now found
+    contradictory) and (3) skips the offending strip, gives the estimator no
+    more data and suspends switching (:attr:`frozen`) until the next reset.
+    With ``auto_reset`` the data are taken as a change of the load: the
+    estimator restarts from the offending sample (see below), a centre of the
+    restarted set is computed at once and enters after the computation delay
+    (instead of the safe parameter: that set rests on the new data only, as
+    after a commanded reset at a known switch time), and switching goes on.
+
+    **Restart with re-application** (``auto_reset``). A load jump at sample
+    :math:`k_j` is found only at the first sample :math:`k_d \\ge k_j` whose
+    strips miss the old set; samples :math:`k_j, \\dots, k_d - 1` belong to
+    the new load but were spent shrinking the old set. The restarted set
+    therefore takes, in order, the offending strip, the other strips of
+    sample :math:`k_d`, then samples :math:`k_d - 1, k_d - 2, \\dots` as
+    wholes (at most ``replay_samples``, none from before the last reset or
+    restart), stopping at the first sample inconsistent with it,
+
+    .. math::
+
+        \\Theta_0 \\cap S_{k_d} \\cap S_{k_d - 1} \\cap \\dots \\cap S_{k_d - r},
+        \\qquad S_{k_d - r - 1} \\cap (\\cdot) = \\emptyset ,
+
+    where :math:`S_k` is the intersection of the strips of sample :math:`k`:
+    that sample predates the jump (a pre-jump sample that happens to be
+    consistent with the restarted set is taken too; the first one that is not
+    ends the search). With a drift bound each re-applied sample is preceded by
+    its drift step (the parameter moves within the same symmetric bound going
+    back in time). The compiled loop of :func:`setmembership.simulate.simulate`
+    and :meth:`feed` make the same decisions.
+
+    A computed-torque law with a fixed, physical parameter
     is a PD-plus-feedforward controller; underestimated inertias only lower its
     gains, which is why the default fallback is the prior's smallest-inertia
     point.
@@ -248,7 +282,7 @@ class UnfalsifiedController:
                  delay=config.DEFAULT_COMPUTATION_DELAY, auto_reset=False,
                  switching="falsification", centre="auto", prior_box=None,
                  falsification_tol=config.FALSIFICATION_TOL, ellipsoid_reset="recentre", theta_fallback=None,
-                 plant=None):
+                 plant=None, replay_samples=config.AUTO_RESET_REPLAY_SAMPLES):
         for attr in _ESTIMATOR_MEMBERS:
             if not hasattr(estimator, attr):
                 raise ValueError(f"estimator must have '{attr}' (the estimator protocol, "
@@ -275,6 +309,12 @@ class UnfalsifiedController:
             raise ValueError(f"delay must be finite and >= 0, got {delay}")
         self.delay = delay
         self.auto_reset = bool(auto_reset)
+        replay = np.asarray(replay_samples)
+        if replay.ndim != 0 or not np.isreal(replay) or not (replay >= 0) or int(replay) != replay:
+            raise ValueError(f"replay_samples must be an integer >= 0, got {replay_samples!r}")
+        self.replay_samples = int(replay)
+        # auto_reset: the strips of the most recent samples (Phi, y, bounds, times), for the restarts
+        self._history = None
         if switching not in SWITCHING_RULES:
             raise ValueError(f"switching must be one of {SWITCHING_RULES}, got {switching!r}")
         self.switching = switching
@@ -399,6 +439,7 @@ class UnfalsifiedController:
     def restart(self):
         """Back to the initial state: ``theta0`` in the loop, estimator reset, records cleared."""
         self.state = sw.new_switch_state(self.theta0, self.state.incons_log.shape[0])
+        self._history = None
         self._reset_estimator()
 
     def reset(self, t=None):
@@ -538,26 +579,56 @@ class UnfalsifiedController:
             Status of each row: an inconsistent row is ``Status.INCONSISTENT``
             (skipped) or, with ``auto_reset``, ``Status.RESET``; the empty sets
             are logged in :attr:`inconsistent_times`.
+
+        Notes
+        -----
+        Rows with the same time are one sample. With ``auto_reset`` an
+        inconsistent row restarts the estimator with its sample and re-applies
+        the most recent samples (this call's and the previous calls', see the
+        class Notes), as the compiled loop does. An estimator with a drift
+        option (``estimator.drift`` not None) gets one sample per call, so that
+        its drift step comes once per sample, as in the compiled loop.
         """
         Phi = np.ascontiguousarray(Phi, dtype=float)
         y = np.ascontiguousarray(y, dtype=float)
+        times = np.ascontiguousarray(np.resize(np.asarray(times, dtype=float), Phi.shape[0]))
         m = Phi.shape[0]
         self.state = sw.grow_switch_state(self.state, m)
         bounds = np.ascontiguousarray(np.resize(self.dbar, m))
+        if getattr(self.estimator, "drift", None) is None or m == 0:
+            statuses = self._feed_rows(Phi, y, bounds, times)
+            if self.auto_reset:
+                self._remember(Phi, y, bounds, times)
+            return statuses
+        statuses = np.empty(m, dtype=np.int8)
+        starts = np.flatnonzero(np.r_[True, times[1:] != times[:-1]])
+        for a, b in zip(starts, np.r_[starts[1:], m]):
+            statuses[a:b] = self._feed_rows(Phi[a:b], y[a:b], bounds[a:b], times[a:b])
+            if self.auto_reset:
+                self._remember(Phi[a:b], y[a:b], bounds[a:b], times[a:b])
+        return statuses
+
+    def _feed_rows(self, Phi, y, bounds, times):
+        """:meth:`feed` on prepared arrays (one sample at a time for a drifting estimator)."""
+        m = Phi.shape[0]
         statuses = np.empty(m, dtype=np.int8)
         est = self.estimator
+        kw = self._sample_kw(m)
         i = 0
         while i < m:
             try:
-                st = np.asarray(est.update_batch(Phi[i:], y[i:], bounds[i:]), dtype=np.int8)
+                st = np.asarray(est.update_batch(Phi[i:], y[i:], bounds[i:], **kw), dtype=np.int8)
             except InconsistentDataError as err:
                 # state rolled back to before the call; rows before err.row are consistent
                 j = i + int(err.row)
                 if j > i:
-                    statuses[i:j] = np.asarray(est.update_batch(Phi[i:j], y[i:j], bounds[i:j]),
+                    statuses[i:j] = np.asarray(est.update_batch(Phi[i:j], y[i:j], bounds[i:j], **kw),
                                                dtype=np.int8)
-                statuses[j] = self._handle_inconsistent_row(Phi[j], y[j], bounds[j], times[j])
-                i = j + 1
+                if self.auto_reset:
+                    i = self._restart_and_replay(Phi, y, bounds, times, j, statuses)
+                else:
+                    statuses[j] = self._handle_inconsistent_row(Phi[j], y[j], bounds[j], times[j])
+                    i = j + 1
                 continue
             bad = np.flatnonzero((st == _INCONSISTENT) | (st == _RESET))
             if self.auto_reset:
@@ -567,14 +638,100 @@ class UnfalsifiedController:
                     statuses[i:j] = st[: j - i]
                     for r in bad[bad < j - i]:
                         sw.log_inconsistent(self.state.flags[0], self.state.incons_log, float(times[i + r]))
-                    statuses[j] = self._handle_inconsistent_row(Phi[j], y[j], bounds[j], times[j])
-                    i = j + 1
+                    i = self._restart_and_replay(Phi, y, bounds, times, j, statuses)
                     continue
             statuses[i:] = st
             for r in bad:
                 sw.log_inconsistent(self.state.flags[0], self.state.incons_log, float(times[i + r]))
             break
         return statuses
+
+    # ------------------------------------------------ restart with re-application
+    def _remember(self, Phi, y, bounds, times):
+        """Keep the strips of the last ``replay_samples`` samples (plus this call's) for the restarts."""
+        h = self._history
+        if h is not None:
+            Phi, y, bounds, times = (np.concatenate([a, b]) for a, b in zip(h, (Phi, y, bounds, times)))
+        keep = self.replay_samples
+        if keep == 0 or times.shape[0] == 0:
+            self._history = None
+            return
+        starts = np.flatnonzero(np.r_[True, times[1:] != times[:-1]])  # first row of each sample
+        first = int(starts[-keep]) if starts.shape[0] > keep else 0
+        self._history = tuple(np.ascontiguousarray(a[first:]) for a in (Phi, y, bounds, times))
+
+    def _sample_kw(self, rows):
+        # an estimator with a drift option: one drift step before the sample's rows (as the compiled loop)
+        return {"rows_per_sample": rows} if getattr(self.estimator, "drift", None) is not None else {}
+
+    def _apply_sample(self, Phi, y, bounds):
+        """Apply one sample's strips if none of them misses the set (tried on a copy first); whether applied."""
+        trial = self.estimator.copy()
+        try:
+            st = np.asarray(trial.update_batch(Phi, y, bounds, **self._sample_kw(Phi.shape[0])))
+        except InconsistentDataError:
+            return False
+        if ((st == _INCONSISTENT) | (st == _RESET)).any():
+            return False
+        self.estimator.update_batch(Phi, y, bounds, **self._sample_kw(Phi.shape[0]))
+        return True
+
+    def _restart_and_replay(self, Phi, y, bounds, times, j, statuses):
+        """``auto_reset``: row ``j`` missed the set; restart with its sample, re-apply recent samples.
+
+        The same steps as the compiled loop
+        (:func:`setmembership.simulate._restart_and_replay`): the estimator
+        restarts (:meth:`_reset_estimator`); the offending row, then the
+        other rows of its sample, are applied (``statuses`` of those rows are
+        written: ``RESET`` for row ``j``); then the previous samples, newest
+        first, each as a whole, at most ``replay_samples``, none from before
+        the last reset or restart, stopping at the first one that misses the
+        set. Returns the index of the first row after the sample.
+        """
+        m = Phi.shape[0]
+        tj = times[j]
+        a = j
+        while a > 0 and times[a - 1] == tj:
+            a -= 1
+        b = j + 1
+        while b < m and times[b] == tj:
+            b += 1
+        f = self.state.flags[0]
+        sw.log_inconsistent(f, self.state.incons_log, float(tj))
+        self._reset_estimator()
+        order = [j] + [r for r in range(a, b) if r != j]
+        try:
+            st = np.asarray(self.estimator.update_batch(Phi[order], y[order], bounds[order],
+                                                        **self._sample_kw(len(order))), dtype=np.int8)
+        except InconsistentDataError:  # a "raise" estimator: apply the rows one by one, skipping misses
+            st = np.empty(len(order), dtype=np.int8)
+            for r, row in enumerate(order):
+                try:
+                    st[r] = int(self.estimator.update(Phi[row], float(y[row]), float(bounds[row])))
+                except InconsistentDataError:
+                    st[r] = _INCONSISTENT
+        for r, row in enumerate(order):
+            code = int(st[r])
+            if r == 0:
+                code = _RESET if code != _INCONSISTENT else _INCONSISTENT
+            elif code == _INCONSISTENT:
+                sw.log_inconsistent(f, self.state.incons_log, float(tj))
+            statuses[row] = code
+        if self.replay_samples > 0:
+            h = self._history
+            parts = [(Phi[:a], y[:a], bounds[:a], times[:a])] if h is None else \
+                [h, (Phi[:a], y[:a], bounds[:a], times[:a])]
+            hP, hy, hb, ht = (np.concatenate([p[i] for p in parts]) for i in range(4))
+            end, done = ht.shape[0], 0
+            while end > 0 and done < self.replay_samples and bool(sw.replay_allowed(f, float(ht[end - 1]))):
+                start = end - 1
+                while start > 0 and ht[start - 1] == ht[end - 1]:
+                    start -= 1
+                if not self._apply_sample(hP[start:end], hy[start:end], hb[start:end]):
+                    break
+                end, done = start, done + 1
+        f["replay_from"] = float(tj)
+        return b
 
     def safe_theta(self):
         """The parameter the empty-set fallback puts in the loop (see Notes)."""
@@ -589,15 +746,9 @@ class UnfalsifiedController:
         return np.clip(np.asarray(th, dtype=float), self.prior_lower, self.prior_upper)
 
     def _handle_inconsistent_row(self, phi, y, bound, t):
+        # without auto_reset: the row is skipped and logged (auto_reset: _restart_and_replay)
         sw.log_inconsistent(self.state.flags[0], self.state.incons_log, float(t))
-        if not self.auto_reset:
-            return _INCONSISTENT
-        self._reset_estimator()
-        try:
-            code = int(self.estimator.update(phi, float(y), float(bound)))
-        except InconsistentDataError:
-            return _INCONSISTENT
-        return _RESET if code != _INCONSISTENT else _INCONSISTENT
+        return _INCONSISTENT
 
     def _centre_method(self):
         return default_centre(self.estimator) if self.centre == "auto" else self.centre
