@@ -52,7 +52,8 @@ from . import config
 from .kernels import INCONSISTENT, INVALID_INPUT, NO_INFORMATION, UNRESOLVED, UPDATED, _check_rows
 
 __all__ = ["workspace_size", "state_size", "par_extent", "par_update", "par_update_rows", "par_refresh",
-           "par_set_box", "N_COUNTS"]
+           "par_set_box", "par_predict", "par_predict_box", "par_predict_ellipsoid", "par_update_rows_drift",
+           "DRIFT_BOX", "DRIFT_ELLIPSOID", "N_COUNTS"]
 
 _ROUNDING_GUARD = config.ROUNDING_GUARD
 _MIN_STRIP_RATIO = config.MIN_STRIP_RATIO
@@ -61,6 +62,9 @@ _TINY = 2.2250738585072014e-308
 #: Number of status counters in the packed state.
 N_COUNTS = 6
 _BAD_SHAPE = -2
+#: Drift kinds of :func:`par_predict`: a box ``[-delta, delta]``, an ellipsoid ``{d : d' W^-1 d <= 1}``.
+DRIFT_BOX = 0
+DRIFT_ELLIPSOID = 1
 
 
 def workspace_size(n):
@@ -390,41 +394,181 @@ def packed_extent(state, phi, n):
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def par_predict_box(R, lo, hi, M, H, delta):
-    r"""Drift step: widen the parallelotope to contain its Minkowski sum with the box ``[-delta, delta]``.
+def _drift_invalid(kind, delta, W):
+    # a box needs 0 <= delta < inf; an ellipsoid a finite W with a positive diagonal
+    # (positive definiteness is the wrapper's check, once)
+    if kind == DRIFT_BOX:
+        for j in range(delta.shape[0]):
+            if not (delta[j] >= 0.0 and delta[j] < math.inf):
+                return True
+        return False
+    if kind == DRIFT_ELLIPSOID:
+        for i in range(W.shape[0]):
+            for j in range(W.shape[1]):
+                if not abs(W[i, j]) < math.inf:
+                    return True
+            if not W[i, i] > 0.0:
+                return True
+        return False
+    return True
 
-    Each strip :math:`l_k \le r_k^\top\theta \le h_k` moves out by the box's support along
-    :math:`r_k`, :math:`\sum_j |R_{kj}|\delta_j` (plus its rounding bound and one unit of
-    the bounds' last place), which contains the sum exactly along every strip normal;
-    in generator form this is :math:`T \leftarrow T\,\mathrm{diag}(1 + |T^{-1}|\delta/w)`.
-    ``R`` and ``M`` are unchanged; ``H`` is recomputed. Returns :data:`UPDATED`,
-    :data:`NO_INFORMATION` (zero drift) or :data:`INVALID_INPUT` (a negative or
-    non-finite ``delta``; nothing changed).
-    """
-    n = lo.shape[0]
-    total = 0.0
-    for j in range(n):
-        if not (delta[j] >= 0.0 and delta[j] < math.inf):
-            return INVALID_INPUT
-        total += delta[j]
-    if total == 0.0:
-        return NO_INFORMATION
-    guard = _ROUNDING_GUARD * (n + 2) * _UNIT_ROUNDOFF
-    for k in range(n):
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _drift_support(r, kind, delta, W, guard):
+    # certified upper bound of the drift set's support along r: |r|' delta, or sqrt(r' W r)
+    n = r.shape[0]
+    if kind == DRIFT_BOX:
         s = 0.0
         for j in range(n):
-            s += abs(R[k, j]) * delta[j]
-        s = s * (1.0 + guard)
-        lo[k] = lo[k] - s - 2.0 * _UNIT_ROUNDOFF * abs(lo[k])
-        hi[k] = hi[k] + s + 2.0 * _UNIT_ROUNDOFF * abs(hi[k])
+            s += abs(r[j]) * delta[j]
+        return s * (1.0 + guard)
+    q = 0.0
+    qa = 0.0
+    for i in range(n):
+        t = 0.0
+        ta = 0.0
+        for j in range(n):
+            w = W[i, j] * r[j]
+            t += w
+            ta += abs(w)
+        q += r[i] * t
+        qa += abs(r[i]) * ta
+    q = q + guard * qa  # rounding of r' W r, bounded by guard * |r|' |W| |r|
+    if not q > 0.0:
+        return 0.0
+    return math.sqrt(q) * (1.0 + guard)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def par_predict(R, lo, hi, M, H, kind, delta, W, work):
+    r"""Drift step: widen the parallelotope to contain its Minkowski sum with the drift set :math:`D`.
+
+    Each strip :math:`l_k \le r_k^\top\theta \le h_k` moves out by the support of
+    :math:`D` along its normal,
+
+    .. math:: h_D(r_k) = \max_{d \in D} r_k^\top d =
+        \begin{cases} \sum_j |R_{kj}|\,\delta_j & D = [-\delta, \delta] \\
+        \sqrt{r_k^\top W r_k} & D = \{d : d^\top W^{-1} d \le 1\} \end{cases}
+
+    (each plus its rounding bound, and the new bounds by two units of their last
+    place). Along every strip normal this is the exact extent of the sum
+    (:math:`\max_{\theta \in P \oplus D} r^\top\theta = h_k + h_D(r_k)`), so the
+    new parallelotope contains :math:`P \oplus D`; in generator form
+    :math:`T \leftarrow T\,\operatorname{diag}(1 + h_D(r_k)/w_k)`. ``R`` and ``M``
+    are unchanged, ``H`` is recomputed. Cost O(n^2) for a box, O(n^3) for an
+    ellipsoid.
+
+    Parameters
+    ----------
+    R, lo, hi, M, H : float64 arrays
+        The state, updated in place.
+    kind : int
+        :data:`DRIFT_BOX` or :data:`DRIFT_ELLIPSOID`.
+    delta : float64 array (n,)
+        Half-widths of the box (read for a box).
+    W : float64 array (n, n)
+        Shape of the ellipsoid, symmetric positive definite (read for an ellipsoid).
+    work : float64 array
+        Scratch, at least ``n`` entries.
+
+    Returns
+    -------
+    int
+        :data:`UPDATED`; :data:`NO_INFORMATION` for a zero drift;
+        :data:`INVALID_INPUT` for a negative or non-finite ``delta`` or a
+        non-finite ``W``; :data:`UNRESOLVED` when a grown bound would leave the
+        float64 range. The state changes only on :data:`UPDATED`.
+    """
+    n = lo.shape[0]
+    if _drift_invalid(kind, delta, W):
+        return INVALID_INPUT
+    if kind == DRIFT_BOX:
+        total = 0.0
+        for j in range(n):
+            total += delta[j]
+        if total == 0.0:
+            return NO_INFORMATION
+    guard = _ROUNDING_GUARD * (n + 2) * _UNIT_ROUNDOFF
+    s = work[0:n]
+    for k in range(n):
+        s[k] = _drift_support(R[k], kind, delta, W, guard)
+        if not (abs(lo[k] - s[k]) * (1.0 + 4.0 * _UNIT_ROUNDOFF) < math.inf
+                and abs(hi[k] + s[k]) * (1.0 + 4.0 * _UNIT_ROUNDOFF) < math.inf):
+            return UNRESOLVED
+    for k in range(n):
+        lo[k] = lo[k] - s[k] - 2.0 * _UNIT_ROUNDOFF * (abs(lo[k]) + s[k])
+        hi[k] = hi[k] + s[k] + 2.0 * _UNIT_ROUNDOFF * (abs(hi[k]) + s[k])
     par_bound_abs(lo, hi, M, H)
     return UPDATED
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def packed_predict(state, delta, n):
-    """:func:`par_predict_box` on the packed state (``-2``: ``delta`` has the wrong length)."""
-    if delta.shape[0] != n:
-        return -2
+def par_predict_box(R, lo, hi, M, H, delta, work):
+    """:func:`par_predict` for the box ``[-delta, delta]`` (O(n^2))."""
+    return par_predict(R, lo, hi, M, H, DRIFT_BOX, delta, M, work)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def par_predict_ellipsoid(R, lo, hi, M, H, W, work):
+    """:func:`par_predict` for the ellipsoid ``{d : d' W^-1 d <= 1}`` (O(n^3))."""
+    return par_predict(R, lo, hi, M, H, DRIFT_ELLIPSOID, lo, W, work)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def par_update_rows_drift(R, lo, hi, M, H, aux, Phi, y, bounds, inflation, stop_on_inconsistent, statuses, work,
+                          kind, delta, W, rows_per_sample, phase):
+    """:func:`par_update_rows` with the drift step :func:`par_predict` before each sample.
+
+    Row ``i`` starts a sample when ``(i + phase) % rows_per_sample == 0``; its
+    drift step comes first (it is kept when the row then turns out
+    inconsistent: the parameter moved either way). Returns as
+    :func:`par_update_rows`; a drift step that would leave the float64 range
+    stops the loop at its row with :data:`UNRESOLVED` in ``statuses`` (the rows
+    and drift steps before it applied, that one not).
+    """
+    bad = _check_rows(Phi, y, bounds, statuses)
+    if bad >= 0:
+        return bad
+    if Phi.shape[0] > 0 and _drift_invalid(kind, delta, W):
+        statuses[0] = INVALID_INPUT
+        return 0
+    for i in range(Phi.shape[0]):
+        if (i + phase) % rows_per_sample == 0:
+            st = par_predict(R, lo, hi, M, H, kind, delta, W, work)
+            if st == UNRESOLVED:
+                statuses[i] = st
+                return i
+        st = par_update(R, lo, hi, M, H, aux, Phi[i], y[i], bounds[i], inflation, work)
+        statuses[i] = st
+        if st == INCONSISTENT and stop_on_inconsistent:
+            return i
+    return -1
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def packed_predict(state, n, kind, delta, W):
+    """:func:`par_predict` on the packed state (``-2``: ``delta`` or ``W`` has the wrong shape)."""
+    if delta.shape[0] != n or W.shape[0] != n or W.shape[1] != n:
+        return _BAD_SHAPE
     R, lo, hi, M, H, aux, counts, work = _unpack(state, n)
-    return par_predict_box(R, lo, hi, M, H, delta)
+    return par_predict(R, lo, hi, M, H, kind, delta, W, work)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def packed_update_rows_drift(state, Phi, y, bounds, statuses, n, inflation, stop_on_inconsistent, kind, delta, W,
+                             rows_per_sample, phase):
+    """:func:`par_update_rows_drift` on the packed state; counts the rows applied."""
+    m = Phi.shape[0]
+    if Phi.shape[1] != n or y.shape[0] != m or bounds.shape[0] != m or statuses.shape[0] != m:
+        return _BAD_SHAPE
+    if delta.shape[0] != n or W.shape[0] != n or W.shape[1] != n or rows_per_sample < 1:
+        return _BAD_SHAPE
+    R, lo, hi, M, H, aux, counts, work = _unpack(state, n)
+    stop = par_update_rows_drift(R, lo, hi, M, H, aux, Phi, y, bounds, inflation, stop_on_inconsistent, statuses,
+                                 work, kind, delta, W, rows_per_sample, phase)
+    if stop >= 0 and statuses[stop] == INVALID_INPUT:
+        return stop
+    last = m if stop < 0 else stop
+    for i in range(last):
+        counts[statuses[i]] += 1.0
+    return stop

@@ -34,8 +34,8 @@ import numpy as np
 from .. import _parallelotope_kernels as pk
 from .. import config, kernels
 from .._scipy import row_norms
-from .._validation import (as_drift, as_float_array, as_nonnegative_scalar, as_real_scalar, as_regressors, as_vector,
-                           raise_invalid_row)
+from .._validation import (as_drift_set, as_float_array, as_nonnegative_scalar, as_real_scalar, as_regressors,
+                           as_vector, first_bad_row, one_bound, raise_invalid_row)
 from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
 
 __all__ = ["ParallelotopeEstimator"]
@@ -82,14 +82,52 @@ def _prior_box(prior, upper=None):
     return lower.copy(), upper.copy()
 
 
+def _drift_option(value, n):
+    """The ``drift=`` option: ``None`` or a validated drift set (see :func:`_validation.as_drift_set`)."""
+    return None if value is None else as_drift_set(value, n, "drift")
+
+
+def _drift_public(ds):
+    """The drift option as the user sees it: ``None``, the box's half-widths, or an :class:`~setmembership.sets.Ellipsoid`."""
+    if ds is None:
+        return None
+    if ds.kind == "box":
+        return ds.delta.copy()
+    from ..sets import Ellipsoid
+
+    return Ellipsoid(np.zeros(ds.W.shape[0]), ds.W.copy())
+
+
+def _drift_arrays(ds, n):
+    """``(kind, delta, W)`` for the kernels (the unused one a placeholder of the right shape)."""
+    if ds.kind == "box":
+        return pk.DRIFT_BOX, ds.delta, np.zeros((n, n))
+    return pk.DRIFT_ELLIPSOID, np.zeros(n), np.ascontiguousarray(ds.W, dtype=np.float64)
+
+
+def _rows_per_sample(value):
+    rps = as_real_scalar(value, "rows_per_sample")
+    if not (rps >= 1 and rps == int(rps)):
+        raise ValueError(f"rows_per_sample must be a positive integer, got {value!r}")
+    return int(rps)
+
+
 class _RecursiveSet:
     """Shared public behaviour of the recursive set estimators (validation, policies, batches).
 
     A subclass provides ``_k_one(phi, y, bound) -> code`` (counts kept by the
     kernel except INCONSISTENT/INVALID_INPUT), ``_k_rows(Phi, y, b, statuses,
     stop) -> stop``, ``_snapshot()``/``_restore(snap)``, ``reset()``,
-    ``_count(code)`` and ``_describe_miss(phi)`` (the set's range along phi).
+    ``_count(code)`` and ``_describe_miss(phi)`` (the set's range along phi);
+    for the drift step ``_k_predict(drift_set) -> code`` (state unchanged
+    unless ``UPDATED``) and ``_k_rows_drift(Phi, y, b, statuses, stop, rps,
+    phase) -> stop`` (a drift step before each sample; a drift step that
+    would leave the float64 range stops at its row with ``UNRESOLVED``).
+    Instances keep the ``drift=`` option in ``_drift`` (``None`` or a
+    :class:`~setmembership._validation.DriftSet`).
     """
+
+    _drift = None
 
     # ---------------------------------------------------------------- updates
     def update(self, phi, y, bound):
@@ -117,11 +155,15 @@ class _RecursiveSet:
         """
         phi = as_float_array(phi, "phi", ndim=(1, 2), finite=False)
         if phi.ndim == 2:
-            return self._update_rows(phi, y, bound, "phi", "bound")
+            rps = None if self._drift is None else max(1, phi.shape[0])  # the call is one sample
+            return self._update_rows(phi, y, bound, "phi", "bound", rps)
         if phi.shape[0] != self._n:
             raise ValueError(f"phi must have length {self._n}, got {phi.shape[0]}")
         yf = as_real_scalar(y, "y", finite=False)
         bf = as_real_scalar(bound, "bound", finite=False)
+        if self._drift is not None:
+            st = self._update_rows(phi[None, :], np.array([yf]), np.array([bf]), "phi", "bound", 1, single=True)
+            return _STATUS[int(st[0])]
         code = self._k_one(phi, yf, bf)
         if code == kernels.INVALID_INPUT:
             self._raise_invalid(phi[None, :], np.array([yf]), np.array([bf]), single=True)
@@ -134,7 +176,7 @@ class _RecursiveSet:
                 code = self._reset_and_apply(phi, yf, bf)
         return _STATUS[code]
 
-    def update_batch(self, Phi, y, bounds):
+    def update_batch(self, Phi, y, bounds=None, *, bound=None, rows_per_sample=1):
         """Process a record of strips in one compiled loop.
 
         Parameters
@@ -142,6 +184,11 @@ class _RecursiveSet:
         Phi : array_like, shape (N, n)
         y : array_like, shape (N,)
         bounds : float or array_like, shape (N,)
+        bound : float or array_like, shape (N,), optional
+            The same argument under the ellipsoid estimator's name (give one of the two).
+        rows_per_sample : int
+            With a :attr:`drift` option: rows per sample (the drift step comes
+            before each sample's first row). Default 1.
 
         Returns
         -------
@@ -156,8 +203,10 @@ class _RecursiveSet:
             With ``on_inconsistent="raise"``; the state is as before the call and
             the error's ``row`` is the first offending row.
         """
+        bounds = one_bound(bound, bounds)
         Phi = as_float_array(Phi, "Phi", ndim=2, finite=False)
-        return self._update_rows(Phi, y, bounds, "Phi", "bounds")
+        rps = None if self._drift is None else _rows_per_sample(rows_per_sample)
+        return self._update_rows(Phi, y, bounds, "Phi", "bounds", rps)
 
     def _coerce_rows(self, Phi, y, bounds, phi_name, bound_name):
         m, n = Phi.shape
@@ -173,28 +222,44 @@ class _RecursiveSet:
             raise ValueError(f"{bound_name} must be a scalar or have length {m}, got {b.shape[0]}")
         return Phi, y, b
 
-    def _update_rows(self, Phi, y, bounds, phi_name, bound_name):
+    def _update_rows(self, Phi, y, bounds, phi_name, bound_name, rps=None, single=False):
+        """Rows in order; ``rps`` (with the drift option): rows per sample, a drift step before each."""
         Phi, y, b = self._coerce_rows(Phi, y, bounds, phi_name, bound_name)
         m = Phi.shape[0]
         statuses = np.empty(m, _I8)
         if m == 0:
             return statuses
-        snap = self._snapshot() if self._policy == "raise" else None
+        if rps is not None:
+            # every row is checked before the first drift step
+            bad, _ = first_bad_row(Phi, y, b)
+            if bad >= 0:
+                self._raise_invalid(Phi[bad:bad + 1], y[bad:bad + 1], b[bad:bad + 1], row=bad, single=single,
+                                    phi_name=phi_name, bound_name=bound_name)
+        snap = self._snapshot() if (self._policy == "raise" or rps is not None) else None
         start = 0
         while start < m:
-            stop = self._k_rows(Phi[start:], y[start:], b[start:], statuses[start:], self._policy != "status")
+            if rps is None:
+                stop = self._k_rows(Phi[start:], y[start:], b[start:], statuses[start:], self._policy != "status")
+            else:
+                stop = self._k_rows_drift(Phi[start:], y[start:], b[start:], statuses[start:],
+                                          self._policy != "status", rps, start % rps)
             if stop < 0:
                 break
             row = start + stop
             if statuses[row] == kernels.INVALID_INPUT:  # found before any row was applied
-                self._raise_invalid(Phi[row:row + 1], y[row:row + 1], b[row:row + 1], row=row,
+                self._raise_invalid(Phi[row:row + 1], y[row:row + 1], b[row:row + 1], row=row, single=single,
                                     phi_name=phi_name, bound_name=bound_name)
+            if statuses[row] == kernels.UNRESOLVED:  # a drift step beyond float64: nothing of the call is kept
+                self._restore(snap)
+                raise ValueError(f"drift: the grown set does not fit float64 (row {row}; state unchanged)")
             if self._policy == "raise":
                 self._restore(snap)
                 tmp = self.copy()
                 tmp._policy = "status"
                 if row:
-                    tmp._update_rows(np.ascontiguousarray(Phi[:row]), y[:row], b[:row], phi_name, bound_name)
+                    tmp._update_rows(np.ascontiguousarray(Phi[:row]), y[:row], b[:row], phi_name, bound_name, rps)
+                if rps is not None and row % rps == 0:
+                    tmp.predict()  # the set the row met: its sample's drift step included
                 tmp._raise_inconsistent(Phi[row], y[row], b[row], row)
             statuses[row] = self._reset_and_apply(Phi[row], float(y[row]), float(b[row]))
             start = row + 1
@@ -220,6 +285,68 @@ class _RecursiveSet:
 
     def _count(self, code):
         self._counts_array()[code] += 1
+
+    @property
+    def drift(self):
+        r"""Drift bound per sample (a copy), or ``None``: the box's half-widths, or an :class:`~setmembership.sets.Ellipsoid`.
+
+        Set it to a scalar or ``(n,)`` vector of half-widths (the box
+        :math:`\theta_{k+1} - \theta_k \in [-\delta, \delta]`), a
+        :class:`~setmembership.sets.Box` symmetric about 0, an
+        :class:`~setmembership.sets.Ellipsoid` centred at 0 (the drift set
+        :math:`\{d : d^\top W^{-1} d \le 1\}`), or ``None``. When set, every
+        sample (:meth:`update` call, or ``rows_per_sample`` rows of
+        :meth:`update_batch`) is preceded by :meth:`predict` with it.
+        """
+        return _drift_public(self._drift)
+
+    @drift.setter
+    def drift(self, value):
+        self._drift = _drift_option(value, self._n)
+
+    def predict(self, drift=None):
+        r"""Drift step: replace the set by a sound outer bound of its Minkowski sum with the drift set.
+
+        For a parameter that may move by :math:`d \in D` before the next
+        sample: every half-space :math:`a^\top\theta \le b` of the set moves out
+        by the support of :math:`D` along its normal,
+        :math:`b \leftarrow b + h_D(a)`, with :math:`h_D(a) = |a|^\top\delta`
+        for the box :math:`[-\delta, \delta]` and
+        :math:`h_D(a) = \sqrt{a^\top W a}` for the ellipsoid
+        :math:`\{d : d^\top W^{-1} d \le 1\}`. Each point :math:`x + d`
+        (:math:`x` in the set, :math:`d \in D`) satisfies
+        :math:`a^\top(x + d) \le b + h_D(a)`, so the new set contains the sum.
+
+        Parameters
+        ----------
+        drift : float, array_like (n,), Box or Ellipsoid, optional
+            The drift set (see :attr:`drift`). Default: the estimator's
+            :attr:`drift` option.
+
+        Returns
+        -------
+        Status
+            ``UPDATED``, or ``NO_INFORMATION`` for a zero drift.
+
+        Raises
+        ------
+        ValueError
+            A bad drift bound (negative, non-finite, wrong length, not
+            centred at 0, not positive definite), none given and none set, or
+            a grown set that leaves the float64 range; the state is unchanged.
+        """
+        if drift is None:
+            if self._drift is None:
+                raise ValueError("drift must be given (the estimator has no drift option set)")
+            ds = self._drift
+        else:
+            ds = as_drift_set(drift, self._n, "drift")
+        code = self._k_predict(ds)
+        if code == kernels.UNRESOLVED:
+            raise ValueError("drift: the grown set does not fit float64 (state unchanged)")
+        if code == kernels.INVALID_INPUT:
+            raise ValueError("drift must be finite and >= 0 (state unchanged)")
+        return _STATUS[code]
 
     @property
     def counts(self):
@@ -326,6 +453,11 @@ class ParallelotopeEstimator(_RecursiveSet):
         What to do when a strip misses the set (as :class:`~setmembership.EllipsoidEstimator`).
     inflation : float
         Relative widening of every strip (default ``config.SAFETY_INFLATION``).
+    drift : float, array_like (n,), Box or Ellipsoid, optional
+        For a time-varying parameter: a bound on its change per sample, a box
+        :math:`\theta_{k+1} - \theta_k \in [-\delta, \delta]` or an ellipsoid
+        :math:`\{d : d^\top W^{-1} d \le 1\}` (see :attr:`drift`). Each sample is
+        then preceded by the drift step :meth:`predict`.
 
     Examples
     --------
@@ -339,11 +471,12 @@ class ParallelotopeEstimator(_RecursiveSet):
     """
 
     def __init__(self, prior, upper=None, *, on_inconsistent=config.DEFAULT_ON_INCONSISTENT,
-                 inflation=config.SAFETY_INFLATION):
+                 inflation=config.SAFETY_INFLATION, drift=None):
         lower, upper = _prior_box(prior, upper)
         self._n = n = lower.shape[0]
         self._policy = _check_policy(on_inconsistent)
         self._inflation = _check_inflation(inflation)
+        self._drift = _drift_option(drift, n)
         self._state = np.zeros(pk.state_size(n))
         R, lo, hi, M, H, aux, counts, work = self._views()
         pk.par_set_box(R, lo, hi, M, H, aux, lower, upper)
@@ -383,6 +516,15 @@ class ParallelotopeEstimator(_RecursiveSet):
     def _k_rows(self, Phi, y, b, statuses, stop):
         return pk.packed_update_rows(self._state, Phi, y, b, statuses, self._n, self._inflation, stop)
 
+    def _k_rows_drift(self, Phi, y, b, statuses, stop, rps, phase):
+        kind, delta, W = _drift_arrays(self._drift, self._n)
+        return pk.packed_update_rows_drift(self._state, Phi, y, b, statuses, self._n, self._inflation, stop, kind,
+                                           delta, W, rps, phase)
+
+    def _k_predict(self, ds):
+        kind, delta, W = _drift_arrays(ds, self._n)
+        return int(pk.packed_predict(self._state, self._n, kind, delta, W))
+
     def _counts_array(self):
         return self._views()[6]
 
@@ -395,31 +537,6 @@ class ParallelotopeEstimator(_RecursiveSet):
     def _range_along(self, phi):
         lo, hi = pk.packed_extent(self._state, np.ascontiguousarray(phi, dtype=float), self._n)
         return float(lo), float(hi)
-
-    def predict(self, drift):
-        r"""Drift step: grow the set to contain its sum with the box ``[-drift, drift]``.
-
-        For a parameter that may move by up to ``drift`` (per entry) before the
-        next sample: every strip moves out by the box's support along its normal
-        (:func:`setmembership._parallelotope_kernels.par_predict_box`), O(n^2).
-
-        Parameters
-        ----------
-        drift : float or array_like, shape (n,)
-            Half-widths of the drift box (``>= 0``).
-
-        Returns
-        -------
-        Status
-            ``UPDATED``, or ``NO_INFORMATION`` for a zero drift.
-
-        Raises
-        ------
-        ValueError
-            A negative or non-finite drift, or a wrong length (state unchanged).
-        """
-        delta = as_drift(drift, self._n, "drift")
-        return Status(int(pk.packed_predict(self._state, delta, self._n)))
 
     # ------------------------------------------------------------------ state
     def reset(self):
@@ -436,12 +553,14 @@ class ParallelotopeEstimator(_RecursiveSet):
 
     def __getstate__(self):
         return {"n": self._n, "policy": self._policy, "inflation": self._inflation,
-                "state": self._state[:self._n_state + pk.N_COUNTS].copy(), "prior": self._prior.copy()}
+                "state": self._state[:self._n_state + pk.N_COUNTS].copy(), "prior": self._prior.copy(),
+                "drift": self.drift}
 
     def __setstate__(self, d):
         self._n = d["n"]
         self._policy = _check_policy(d["policy"])
         self._inflation = _check_inflation(d["inflation"])
+        self._drift = _drift_option(d.get("drift"), self._n)
         self._state = np.zeros(pk.state_size(self._n))
         self._n_state = 2 * self._n * self._n + 3 * self._n + 1
         self._state[:self._n_state + pk.N_COUNTS] = d["state"]
