@@ -579,3 +579,145 @@ def set_box(lower, upper, vcap, n_words):
     meta = np.array([nv], dtype=np.int64)
     vmax = np.concatenate([np.maximum(np.abs(lower), np.abs(upper)), lower, upper])
     return V, inc, meta, A, bb, alive, vmax
+
+
+# ---------------------------------------------------------------------------
+# The drift step (time-varying parameters): every facet moves out by the drift
+# set's support along its normal.
+
+from ._parallelotope_kernels import DRIFT_BOX, _drift_invalid, _drift_support  # noqa: E402
+
+__all__ += ["vp_shift"]
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def vp_shift(V, inc, meta, A, b, alive, vmax, kind, delta, W, bnew, Vb, work, vabs):
+    r"""Drift step: move every facet out by the drift set's support, :math:`b_f \leftarrow b_f + h_D(a_f)`.
+
+    :math:`h_D(a) = |a|^\top\delta` for the box :math:`[-\delta, \delta]`,
+    :math:`\sqrt{a^\top W a}` for the ellipsoid :math:`\{d : d^\top W^{-1} d \le 1\}`
+    (each with its rounding bound, and the new right-hand side by two units of
+    its last place). The shifted polytope contains the Minkowski sum of the old
+    one and :math:`D` (for every point :math:`x + d`,
+    :math:`a_f^\top(x + d) \le b_f + h_D(a_f)`); for ``n >= 2`` it is larger
+    than the sum, which has extra facets.
+
+    The vertices are moved without a new double-description when the
+    combinatorics cannot change: every vertex is simple (on exactly ``n``
+    facets) and its moved position :math:`v' = v + A_F^{-1}(b'_F - A_F v)`
+    (one Newton step on its own facets, exact for this linear system) is
+    strictly inside every other facet, by more than the classification
+    tolerance :math:`\tau = \text{VERTEX\_RTOL}\,(|b'_f| + \sum_j |a_{fj}|
+    \max_i |v'_{ij}|)`. Along the path :math:`b + t\,h`, :math:`0 \le t \le 1`,
+    each :math:`v'(t)` and each slack :math:`a_f^\top v'(t) - b_f - t h_f` is
+    affine in :math:`t`, negative at both ends, hence throughout: no vertex
+    meets another facet, no basis changes, and the old incidences describe the
+    new polytope. O(nv (n^3 + F n)), no allocation.
+
+    Parameters
+    ----------
+    V, inc, meta, A, b, alive, vmax : arrays
+        The state (see the module notes), updated in place on :data:`UPDATED`.
+    kind : int
+        ``DRIFT_BOX`` or ``DRIFT_ELLIPSOID`` (:mod:`setmembership._parallelotope_kernels`).
+    delta : float64 array (n,)
+        The box's half-widths (read for a box).
+    W : float64 array (n, n)
+        The ellipsoid's shape, symmetric positive definite (read for an ellipsoid).
+    bnew : float64 array (F,)
+        Receives the shifted right-hand sides of every slot (also when the
+        vertices cannot be moved in place: the caller rebuilds from them).
+    Vb : float64 array (vcap, n)
+        Scratch for the moved vertices.
+    work : float64 array
+        Scratch, ``n * n + n`` entries.
+    vabs : float64 array (n,)
+        Scratch.
+
+    Returns
+    -------
+    int
+        :data:`UPDATED`; :data:`NO_INFORMATION` (zero drift, nothing changed);
+        :data:`INVALID_INPUT` (a negative or non-finite drift);
+        :data:`UNRESOLVED` (a shifted bound beyond float64; nothing changed);
+        :data:`REPAIR` (the combinatorics may change: nothing changed, ``bnew``
+        holds the shifted facets for the caller's rebuild).
+    """
+    n = V.shape[1]
+    F = A.shape[0]
+    if _drift_invalid(kind, delta, W):
+        return INVALID_INPUT
+    if kind == DRIFT_BOX:
+        total = 0.0
+        for j in range(n):
+            total += delta[j]
+        if total == 0.0:
+            return NO_INFORMATION
+    guard = _ROUNDING_GUARD * (n + 2) * _UNIT_ROUNDOFF
+    for f in range(F):
+        bnew[f] = b[f]
+        if alive[f]:
+            h = _drift_support(A[f], kind, delta, W, guard)
+            t = b[f] + h + 2.0 * _UNIT_ROUNDOFF * (abs(b[f]) + h)
+            if not abs(t) * (1.0 + 4.0 * _UNIT_ROUNDOFF) < math.inf:
+                return UNRESOLVED
+            bnew[f] = t
+    nv = meta[0]
+    nw = inc.shape[1]
+    Mx = work[0:n * n].reshape((n, n))
+    r = work[n * n:n * n + n]
+    for i in range(nv):
+        k = 0
+        for w in range(nw):
+            word = inc[i, w]
+            if word == _ZERO:
+                continue
+            for bitpos in range(64):
+                if (word >> np.uint64(bitpos)) & _ONE:
+                    f = w * 64 + bitpos
+                    if f >= F or not alive[f]:
+                        continue
+                    if k >= n:
+                        return REPAIR  # a degenerate vertex (on more than n facets)
+                    s = bnew[f]
+                    for j in range(n):
+                        Mx[k, j] = A[f, j]
+                        s -= A[f, j] * V[i, j]
+                    r[k] = s
+                    k += 1
+        if k != n:
+            return REPAIR
+        if not _solve_inplace(Mx, r, n):
+            return REPAIR
+        for j in range(n):
+            Vb[i, j] = V[i, j] + r[j]
+    for j in range(n):
+        vabs[j] = 0.0
+    for i in range(nv):
+        for j in range(n):
+            if abs(Vb[i, j]) > vabs[j]:
+                vabs[j] = abs(Vb[i, j])
+    for f in range(F):
+        if not alive[f]:
+            continue
+        mag = abs(bnew[f])
+        for j in range(n):
+            mag += abs(A[f, j]) * vabs[j]
+        tol = _VERTEX_RTOL * mag
+        wf = f >> 6
+        bf = _bit(f)
+        for i in range(nv):
+            if inc[i, wf] & bf:
+                continue
+            s = -bnew[f]
+            for j in range(n):
+                s += A[f, j] * Vb[i, j]
+            if not s < -tol:
+                return REPAIR
+    for i in range(nv):
+        for j in range(n):
+            V[i, j] = Vb[i, j]
+    for f in range(F):
+        b[f] = bnew[f]
+    _vmax(V, nv, vmax)
+    return UPDATED

@@ -44,7 +44,8 @@ from .. import _vertex_kernels as vk
 from .. import config, kernels
 from .._scipy import row_norms
 from .._validation import as_float_array, as_nonnegative_scalar, as_vector
-from .parallelotope import ParallelotopeEstimator, _check_inflation, _check_policy, _prior_box, _RecursiveSet
+from .parallelotope import (ParallelotopeEstimator, _check_inflation, _check_policy, _drift_arrays, _drift_option,
+                            _drift_public, _prior_box, _RecursiveSet)
 
 __all__ = ["ExactPolytopeEstimator"]
 
@@ -81,6 +82,11 @@ class ExactPolytopeEstimator(_RecursiveSet):
     max_facets : int
         Cap on the number of facet slots (rounded up to a multiple of 64;
         default ``config.EXACT_MAX_FACETS``).
+    drift : float, array_like (n,), Box or Ellipsoid, optional
+        For a time-varying parameter: a bound on its change per sample, a box
+        :math:`\theta_{k+1} - \theta_k \in [-\delta, \delta]` or an ellipsoid
+        :math:`\{d : d^\top W^{-1} d \le 1\}` (see :attr:`drift`). Each sample
+        is then preceded by the drift step :meth:`predict`.
 
     Attributes
     ----------
@@ -111,6 +117,20 @@ class ExactPolytopeEstimator(_RecursiveSet):
     **Statuses.** ``UPDATED`` (at least one side cut), ``NO_INFORMATION``,
     ``INCONSISTENT``/``RESET`` (policies), ``UNRESOLVED`` (see above).
 
+    **Drift step.** :meth:`predict` moves every facet out by the drift set's
+    support along its normal, :math:`b_f \leftarrow b_f + h_D(a_f)`: a sound
+    outer bound of the Minkowski sum with the drift set :math:`D`, with no more
+    facets than before (the exact sum with a box has up to ``2^n`` times as many
+    vertices after each step, and with an ellipsoid is not a polytope). When no
+    vertex can meet another facet on the way (every vertex simple and strictly
+    inside the facets it is not on, after the move) the vertices move in place
+    in a numba kernel, :func:`setmembership._vertex_kernels.vp_shift`
+    (O(nv (n^3 + n F))); otherwise qhull rebuilds them from the shifted facets
+    around their Chebyshev centre (:attr:`n_rebuilds` counts these), and the
+    complexity cap applies as for a cut. Sharp vertices move further than the
+    drift (by :math:`h/\sin` of half their angle), so the bound is looser than
+    the exact sum where the set is thin.
+
     Examples
     --------
     >>> import numpy as np
@@ -128,7 +148,7 @@ class ExactPolytopeEstimator(_RecursiveSet):
 
     def __init__(self, prior, upper=None, *, on_inconsistent=config.DEFAULT_ON_INCONSISTENT,
                  inflation=0.0, max_vertices=config.EXACT_MAX_VERTICES,
-                 max_facets=config.EXACT_MAX_FACETS):
+                 max_facets=config.EXACT_MAX_FACETS, drift=None):
         lower, upper = _prior_box(prior, upper)
         n = lower.shape[0]
         if n > 16:
@@ -146,6 +166,8 @@ class ExactPolytopeEstimator(_RecursiveSet):
         self._max_words = -(-max_facets // 64)
         self._lower, self._upper = lower, upper
         self._counts = np.zeros(_N_COUNTS)
+        self._drift = _drift_option(drift, n)
+        self.n_rebuilds = 0
         self._set_prior()
 
     @classmethod
@@ -206,10 +228,10 @@ class ExactPolytopeEstimator(_RecursiveSet):
         self._arrays(V, inc, self._meta, A, b, alive, self._vmax)
         return True
 
-    def _enter_fallback(self, code, at_strip):
+    def _enter_fallback(self, code, at_strip, reason=None):
         lower, upper = self._hull()
-        reason = ("more vertices than max_vertices" if code == vk.FULL_VERTICES
-                  else "more facets than max_facets")
+        reason = reason or ("more vertices than max_vertices" if code == vk.FULL_VERTICES
+                            else "more facets than max_facets")
         self.fallback = {"at_strip": int(at_strip), "reason": reason, "n_vertices": self.n_vertices,
                          "n_facets": self.n_facets}
         par = ParallelotopeEstimator.from_box(lower, upper, on_inconsistent=self._policy,
@@ -278,52 +300,24 @@ class ExactPolytopeEstimator(_RecursiveSet):
             hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), res.x)
         except QhullError:
             return kernels.UNRESOLVED
-        pts = hs.intersections
-        dual = hs.dual_facets
-        # merge points closer than the tolerance, joining their incidences
-        tolp = vk.VERTEX_RTOL * (1.0 + np.abs(pts).max(axis=0))
-        verts, incs = [], []
-        for p, fac in zip(pts, dual):
-            for i, q in enumerate(verts):
-                if (np.abs(p - q) <= tolp).all():
-                    incs[i] |= set(fac)
-                    break
-            else:
-                verts.append(p)
-                incs.append(set(fac))
-        # incidence completed geometrically, then facets with >= n vertices kept
-        V = np.array(verts)
-        slack = np.abs(V @ A.T - b) <= vk.VERTEX_RTOL * (np.abs(b) + np.abs(V) @ np.abs(A).T)
-        for i in range(len(verts)):
-            incs[i] |= set(np.flatnonzero(slack[i]).tolist())
-        cnt = np.zeros(A.shape[0], dtype=int)
-        for fac in incs:
-            for f in fac:
-                cnt[f] += 1
-        keep = np.flatnonzero(cnt >= n)
-        nv = V.shape[0]
-        vcap, words = self._inc.shape
-        if nv > vcap:
-            return vk.FULL_VERTICES
-        if keep.size > 64 * words:
-            return vk.FULL_FACETS
-        slot = {int(f): k for k, f in enumerate(keep)}
-        self._V[:nv] = V
-        self._inc[:] = 0
-        for i, fac in enumerate(incs):
-            for f in fac:
-                k = slot.get(int(f))
-                if k is not None:
-                    self._inc[i, k >> 6] |= np.uint64(1) << np.uint64(k & 63)
-        self._A[:] = 0.0
-        self._b[:] = 0.0
-        self._alive[:] = 0
-        self._A[:keep.size] = A[keep]
-        self._b[:keep.size] = b[keep]
-        self._alive[:keep.size] = 1
-        self._meta[0] = nv
-        self._vmax[:] = np.concatenate([np.abs(V).max(axis=0), V.min(axis=0), V.max(axis=0)])
-        return kernels.UPDATED
+        return self._install(hs.intersections, hs.dual_facets, A, b)
+
+    def _k_rows_drift(self, Phi, y, b, statuses, stop, rps, phase):
+        """:meth:`_k_rows` with a drift step before each sample (rows checked by the caller)."""
+        m = Phi.shape[0]
+        i = 0
+        while i < m:
+            if (i + phase) % rps == 0:
+                code = self._k_predict(self._drift)
+                if code == kernels.UNRESOLVED:
+                    statuses[i] = code
+                    return i
+            j = min(m, i + rps - (i + phase) % rps)  # the end of this sample
+            r = self._k_rows(Phi[i:j], y[i:j], b[i:j], statuses[i:j], stop)
+            if r >= 0:
+                return i + r
+            i = j
+        return -1
 
     def _k_rows(self, Phi, y, b, statuses, stop):
         if self._par is not None:
@@ -583,6 +577,132 @@ class ExactPolytopeEstimator(_RecursiveSet):
         mode = "exact" if self._par is None else "fallback: parallelotope"
         return (f"ExactPolytopeEstimator(n_params={self._n}, n_vertices={self.n_vertices}, "
                 f"n_facets={self.n_facets}, {mode})")
+
+
+    # ------------------------------------------------------------- drift step
+    @property
+    def drift(self):
+        r"""Drift bound per sample (a copy), or ``None``: the box's half-widths, or an :class:`~setmembership.sets.Ellipsoid`.
+
+        Set it to a scalar or ``(n,)`` vector of half-widths, a symmetric
+        :class:`~setmembership.sets.Box`, an :class:`~setmembership.sets.Ellipsoid`
+        centred at 0, or ``None``. When set, every sample (:meth:`update` call, or
+        ``rows_per_sample`` rows of :meth:`update_batch`) is preceded by
+        :meth:`predict` with it.
+        """
+        return _drift_public(self._drift)
+
+    @drift.setter
+    def drift(self, value):
+        self._drift = _drift_option(value, self._n)
+
+    def _k_predict(self, ds):
+        """The drift step on the state: facets shifted, vertices moved (or rebuilt by qhull); a status code."""
+        if self._par is not None:
+            return self._par._k_predict(ds)
+        kind, delta, W = _drift_arrays(ds, self._n)
+        bnew = np.empty_like(self._b)
+        code = vk.vp_shift(self._V, self._inc, self._meta, self._A, self._b, self._alive, self._vmax, kind, delta,
+                           W, bnew, self._Vb, self._work, self._neg)
+        if code != vk.REPAIR:
+            return code
+        keep = self._alive.astype(bool)
+        A, b = self._A[keep].copy(), bnew[keep]
+        self.n_rebuilds += 1
+        while True:
+            code = self._rebuild(A, b)
+            if code not in _FULL:
+                break
+            if not self._grow(code):
+                # the old (unshifted) description is intact: the parallelotope starts from its
+                # interval hull and takes the drift step itself
+                self._enter_fallback(code, self._n_seen)
+                return self._par._k_predict(ds)
+        if code == kernels.UNRESOLVED:
+            self._enter_fallback(code, self._n_seen, reason="the drift step could not rebuild the vertices")
+            return self._par._k_predict(ds)
+        return code
+
+    def _rebuild(self, A, b):
+        """The vertices and facets of ``{A x <= b}`` by qhull around its Chebyshev centre (as :meth:`_repair`)."""
+        from scipy.spatial import HalfspaceIntersection, QhullError
+
+        from .._scipy import chebyshev_lp
+
+        n = self._n
+        if n == 1:
+            a = A[:, 0]
+            up, dn = np.flatnonzero(a > 0), np.flatnonzero(a < 0)
+            if up.size == 0 or dn.size == 0:
+                return kernels.UNRESOLVED
+            iu, idn = up[np.argmin(b[up] / a[up])], dn[np.argmax(b[dn] / a[dn])]
+            hi, lo = b[iu] / a[iu], b[idn] / a[idn]
+            if not lo < hi:
+                return kernels.UNRESOLVED
+            return self._install(np.array([[lo], [hi]]), [[int(idn)], [int(iu)]], A, b)
+        nr = row_norms(A)
+        res = chebyshev_lp(A / nr[:, None], b / nr)
+        scale = float(np.abs(b / nr).max())
+        if res.status != "optimal" or not res.value > vk.VERTEX_RTOL * scale:
+            return kernels.UNRESOLVED
+        try:
+            hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), res.x)
+        except QhullError:
+            return kernels.UNRESOLVED
+        return self._install(hs.intersections, hs.dual_facets, A, b)
+
+    def _install(self, pts, dual, A, b):
+        """Make the qhull result the state: points ``pts`` on the halfspaces ``dual`` (indices into ``A x <= b``).
+
+        Points closer than the classification tolerance are merged, incidences
+        completed geometrically, facets with fewer than ``n`` vertices dropped.
+        Returns :data:`~setmembership.kernels.UPDATED` or a FULL code (nothing written).
+        """
+        n = self._n
+        # merge points closer than the tolerance, joining their incidences
+        tolp = vk.VERTEX_RTOL * (1.0 + np.abs(pts).max(axis=0))
+        verts, incs = [], []
+        for p, fac in zip(pts, dual):
+            for i, q in enumerate(verts):
+                if (np.abs(p - q) <= tolp).all():
+                    incs[i] |= set(fac)
+                    break
+            else:
+                verts.append(p)
+                incs.append(set(fac))
+        # incidence completed geometrically, then facets with >= n vertices kept
+        V = np.array(verts)
+        slack = np.abs(V @ A.T - b) <= vk.VERTEX_RTOL * (np.abs(b) + np.abs(V) @ np.abs(A).T)
+        for i in range(len(verts)):
+            incs[i] |= set(np.flatnonzero(slack[i]).tolist())
+        cnt = np.zeros(A.shape[0], dtype=int)
+        for fac in incs:
+            for f in fac:
+                cnt[f] += 1
+        keep = np.flatnonzero(cnt >= n)
+        nv = V.shape[0]
+        vcap, words = self._inc.shape
+        if nv > vcap:
+            return vk.FULL_VERTICES
+        if keep.size > 64 * words:
+            return vk.FULL_FACETS
+        slot = {int(f): k for k, f in enumerate(keep)}
+        self._V[:nv] = V
+        self._inc[:] = 0
+        for i, fac in enumerate(incs):
+            for f in fac:
+                k = slot.get(int(f))
+                if k is not None:
+                    self._inc[i, k >> 6] |= np.uint64(1) << np.uint64(k & 63)
+        self._A[:] = 0.0
+        self._b[:] = 0.0
+        self._alive[:] = 0
+        self._A[:keep.size] = A[keep]
+        self._b[:keep.size] = b[keep]
+        self._alive[:keep.size] = 1
+        self._meta[0] = nv
+        self._vmax[:] = np.concatenate([np.abs(V).max(axis=0), V.min(axis=0), V.max(axis=0)])
+        return kernels.UPDATED
 
 
 del as_float_array
