@@ -28,14 +28,35 @@ import numpy as np
 
 from .. import config
 from .._scipy import chebyshev_lp, row_normalise, row_norms, support_lp, support_or_relax, tiebreak_lp
-from .._validation import (as_float_array, as_matrix, as_nonnegative_scalar, as_real_scalar, as_regressors,
-                           as_vector, first_bad_row, one_bound)
+from .._validation import (as_drift_set, as_float_array, as_matrix, as_nonnegative_scalar, as_real_scalar,
+                           as_regressors, as_vector, first_bad_row, one_bound)
 from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
 
 __all__ = ["PolytopeEstimator"]
 
 _INITIAL_CAPACITY = 64
 _EPS = np.finfo(float).eps
+_U = 2.0 ** -53
+
+
+def _support_up(ds, A):
+    """Upper bound of the drift set's support along each row of ``A``, rounding included."""
+    m, n = A.shape
+    guard = config.ROUNDING_GUARD * (n + 2) * _U
+    if m == 0:
+        return np.zeros(0)
+    if ds.kind == "box":
+        return (np.abs(A) @ ds.delta) * (1.0 + guard)
+    q = np.einsum("ij,jk,ik->i", A, ds.W, A)
+    qa = np.einsum("ij,jk,ik->i", np.abs(A), np.abs(ds.W), np.abs(A))
+    return np.sqrt(np.maximum(q + guard * qa, 0.0)) * (1.0 + guard)
+
+
+def _box_max_up(A, L, U):
+    """Upper bound of ``max a' x`` over the box ``[L, U]`` for each row ``a`` of ``A``, rounding included."""
+    n = A.shape[1]
+    t = np.maximum(A * L, A * U).sum(axis=1)
+    return t + config.ROUNDING_GUARD * (n + 2) * _U * (np.abs(A) @ np.maximum(np.abs(L), np.abs(U)))
 
 
 def _prior_description(prior):
@@ -97,6 +118,11 @@ class PolytopeEstimator:
         boundary, where rounding in ``y`` alone can put it an ulp outside; the margin
         (default ``config.SAFETY_INFLATION``, far below any practical effect) keeps
         "truth inside" true in floating point. ``0`` stores the strips as given.
+    drift : float, array_like (n,), Box or Ellipsoid, optional
+        For a time-varying parameter: a bound on its change per sample, a box
+        :math:`\theta_{k+1} - \theta_k \in [-\delta, \delta]` or an ellipsoid
+        :math:`\{d : d^\top W^{-1} d \le 1\}` (see :attr:`drift`). Each sample is
+        then preceded by the drift step :meth:`predict`.
 
     Notes
     -----
@@ -129,14 +155,24 @@ class PolytopeEstimator:
       :math:`\pm\gamma` included) are never declared inconsistent.
     * ``RESET`` -- policy ``"reset"``: data discarded, back to the prior, then the strip
       applied.
+
+    **Drift.** :meth:`predict` moves every stored half-space out by the drift set's
+    support along its normal and intersects it with the known outer box grown by
+    the drift set's bounding box (both contain the Minkowski sum of the set and the
+    drift set), O(rows n) per step, no LP. The set is then a sound outer bound of
+    the exact set of a drifting parameter (the trajectory polytope's projection,
+    :func:`setmembership.trajectory.trajectory_interval_hull`), not that set:
+    the stored rows cannot represent the extra facets of the sum.
     """
+
+    _drift = None
 
     #: The centre the unfalsified controller asks for by default: the Chebyshev
     #: centre, tie-broken towards the parameter in the loop (Tsao and Safonov's choice).
     preferred_centre = "chebyshev"
 
     def __init__(self, prior, *, on_inconsistent=config.DEFAULT_ON_INCONSISTENT, exact_status=False,
-                 inflation=config.SAFETY_INFLATION):
+                 inflation=config.SAFETY_INFLATION, drift=None):
         if on_inconsistent not in INCONSISTENCY_POLICIES:
             raise ValueError(f"on_inconsistent must be one of {INCONSISTENCY_POLICIES}, got {on_inconsistent!r}")
         inflation = as_real_scalar(inflation, "inflation")
@@ -147,6 +183,7 @@ class PolytopeEstimator:
         self.on_inconsistent = on_inconsistent
         self.exact_status = bool(exact_status)
         self._n = A0.shape[1]
+        self.drift = drift
         self._prior_A = A0
         self._prior_b = b0
         self._prior_is_box = lower is not None
@@ -628,6 +665,138 @@ class PolytopeEstimator:
         x, r, _, _, _ = self._cheb_lp()
         return r < -self._empty_tol(x)
 
+    # ------------------------------------------------------------ drift step
+    @property
+    def drift(self):
+        r"""Drift bound per sample (a copy), or ``None``: the box's half-widths, or an :class:`~setmembership.sets.Ellipsoid`.
+
+        Set it to a scalar or ``(n,)`` vector of half-widths (the box
+        :math:`\theta_{k+1} - \theta_k \in [-\delta, \delta]`), a
+        :class:`~setmembership.sets.Box` symmetric about 0, an
+        :class:`~setmembership.sets.Ellipsoid` centred at 0 (the drift set
+        :math:`\{d : d^\top W^{-1} d \le 1\}`), or ``None``. When set, every
+        sample (:meth:`update` call, or ``rows_per_sample`` rows of
+        :meth:`update_batch`) is preceded by :meth:`predict` with it.
+        """
+        from .parallelotope import _drift_public
+
+        return _drift_public(self._drift)
+
+    @drift.setter
+    def drift(self, value):
+        self._drift = None if value is None else as_drift_set(value, self._n, "drift")
+
+    def predict(self, drift=None):
+        r"""Drift step: replace the set by a sound outer bound of its Minkowski sum with the drift set :math:`D`.
+
+        Every stored half-space :math:`a^\top\theta \le b` (the prior's rows and
+        both sides of every strip) becomes
+
+        .. math:: a^\top\theta \le \min\bigl(b + h_D(a),\ \max_{x \in B'} a^\top x\bigr),
+            \qquad B' = [L - \bar\delta,\ U + \bar\delta],
+
+        with :math:`h_D(a) = |a|^\top\delta` for the box :math:`[-\delta, \delta]`,
+        :math:`h_D(a) = \sqrt{a^\top W a}` for the ellipsoid
+        :math:`\{d : d^\top W^{-1} d \le 1\}`, :math:`[L, U]` the known outer box of
+        the set and :math:`\bar\delta` the half-widths of the drift set's bounding
+        box (each bound rounded outwards). For :math:`x` in the set and :math:`d \in D`,
+        :math:`a^\top(x + d) \le b + h_D(a)` and :math:`x + d \in B'`, so the new set
+        contains the sum; :math:`B'` becomes the outer box. O(rows n) per step, no LP;
+        the Chebyshev centre is computed again when asked for, the witness point is
+        kept (it is still in the set).
+
+        Parameters
+        ----------
+        drift : float, array_like (n,), Box or Ellipsoid, optional
+            The drift set (see :attr:`drift`). Default: the :attr:`drift` option.
+
+        Returns
+        -------
+        Status
+            ``UPDATED``, or ``NO_INFORMATION`` for a zero drift.
+
+        Raises
+        ------
+        ValueError
+            A bad drift bound (negative, non-finite, wrong length, not centred at 0,
+            not positive definite), none given and none set, or a grown set beyond
+            the float64 range; the state is unchanged.
+        """
+        if drift is None:
+            if self._drift is None:
+                raise ValueError("drift must be given (the estimator has no drift option set)")
+            ds = self._drift
+        else:
+            ds = as_drift_set(drift, self._n, "drift")
+        return self._predict(ds)
+
+    def _predict(self, ds):
+        if ds.is_zero():
+            return Status.NO_INFORMATION
+        n, m = self._n, self._m
+        guard = config.ROUNDING_GUARD * (n + 2) * _U
+        box = ds.box() * (1.0 + guard)
+        L = self._outer_lower - box
+        U = self._outer_upper + box
+        L = L - 2 * _U * np.abs(L)
+        U = U + 2 * _U * np.abs(U)
+
+        def out(b, s):  # b + s rounded up (infinite b, a pruned side, stays infinite)
+            return b + s + 2 * _U * (np.abs(b) + s)
+
+        with np.errstate(invalid="ignore", over="ignore"):
+            b0 = np.minimum(out(self._b0, _support_up(ds, self._A0)), _box_max_up(self._A0, L, U))
+            phi = self._phi[:m]
+            s = _support_up(ds, phi)
+            hi = self._hi[:m]
+            lo = self._lo[:m]
+            hi = np.where(np.isfinite(hi), np.minimum(out(hi, s), _box_max_up(phi, L, U)), hi)
+            lo = np.where(np.isfinite(lo), -np.minimum(out(-lo, s), _box_max_up(-phi, L, U)), lo)
+        if not (np.isfinite(L).all() and np.isfinite(U).all() and np.isfinite(b0).all()
+                and not np.isnan(hi).any() and not np.isnan(lo).any()
+                and np.isfinite(hi[np.isfinite(self._hi[:m])]).all()
+                and np.isfinite(lo[np.isfinite(self._lo[:m])]).all()):
+            raise ValueError("drift: the grown set does not fit float64 (state unchanged)")
+        # new arrays, not writes into the old ones: a snapshot taken before stays valid
+        new_lo, new_hi = self._lo.copy(), self._hi.copy()
+        new_lo[:m], new_hi[:m] = lo, hi
+        self._lo, self._hi, self._b0 = new_lo, new_hi, b0
+        self._outer_lower, self._outer_upper = L, U
+        self._invalidate()
+        if self._witness is not None and not self._verifies(self._witness):
+            self._witness = None
+        return Status.UPDATED
+
+    def _apply_drifting(self, P, Y, G, rps):
+        """:meth:`_apply` with the drift step before each sample of ``rps`` rows."""
+        m = P.shape[0]
+        status = np.empty(m, dtype=np.int8)
+        if m == 0:
+            return status
+        saved = self.copy()
+        for i in range(0, m, rps):
+            j = min(m, i + rps)
+            try:
+                self._predict(self._drift)
+                status[i:j] = self._apply(P[i:j], Y[i:j], G[i:j])
+            except InconsistentDataError as err:
+                self._restore_all(saved)
+                row = err.row + i
+                msg = str(err)
+                prefix = f"row {err.row}:"
+                if msg.startswith(prefix):
+                    msg = f"row {row}:" + msg[len(prefix):]
+                raise InconsistentDataError(msg, row=row, residual=err.residual, bound=err.bound) from None
+            except BaseException:
+                self._restore_all(saved)
+                raise
+        return status
+
+    def _restore_all(self, saved):
+        n_solves = self.n_solves
+        self.__dict__.update(saved.__dict__)
+        self.n_solves = n_solves  # a diagnostic, not rolled back
+
     # ---------------------------------------------------------------- update
     def _validate_rows(self, phi, y, bound, batch):
         """``(P, Y, G, scalar)`` as float arrays, or ``ValueError`` naming the argument (and row)."""
@@ -702,11 +871,14 @@ class PolytopeEstimator:
             ``w``) and ``bound`` describe the first offending row.
         """
         P, Y, G, scalar = self._validate_rows(phi, y, bound, batch=False)
-        st = self._apply(P, Y, G)
+        if self._drift is not None:  # the call is one sample: its drift step first
+            st = self._apply_drifting(P, Y, G, max(1, P.shape[0]))
+        else:
+            st = self._apply(P, Y, G)
         self._count(st)
         return Status(int(st[0])) if scalar else st
 
-    def update_batch(self, Phi, y, bound=None, *, bounds=None):
+    def update_batch(self, Phi, y, bound=None, *, bounds=None, rows_per_sample=1):
         r"""Add many strips at once, checking consistency with one LP at the end.
 
         All rows are validated first. Rows whose strip contains the known outer box are
@@ -728,12 +900,23 @@ class PolytopeEstimator:
             Noise bounds, as in :meth:`update`.
         bounds : float or array_like of shape (m,), optional
             The earlier name of ``bound``, still accepted.
+        rows_per_sample : int
+            With a :attr:`drift` option: rows per sample (the drift step comes
+            before each sample's first row; then one consistency check per
+            sample instead of one per call). Default 1.
 
         Returns
         -------
         ndarray of int8 of shape (m,)
         """
         P, Y, G, _ = self._validate_rows(Phi, y, one_bound(bound, bounds), batch=True)
+        if self._drift is not None:
+            rps = as_real_scalar(rows_per_sample, "rows_per_sample")
+            if not (rps >= 1 and rps == int(rps)):
+                raise ValueError(f"rows_per_sample must be a positive integer, got {rows_per_sample!r}")
+            st = self._apply_drifting(P, Y, G, int(rps))
+            self._count(st)
+            return st
         st = self._apply(P, Y, G)
         self._count(st)
         return st
