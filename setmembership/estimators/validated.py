@@ -7,8 +7,8 @@ import numba
 import numpy as np
 
 from .. import config
-from .._validation import one_bound
-from ..sets import Box, Polytope
+from .._validation import as_drift_set, as_real_scalar, one_bound
+from ..sets import Box, Ellipsoid, Polytope
 from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
 from .base import prior_ball
 from .ellipsoid import EllipsoidEstimator
@@ -17,6 +17,28 @@ from .polytope import PolytopeEstimator
 __all__ = ["ValidatedEstimator", "first_violated_strip"]
 
 _COUNTED = tuple(Status)
+_ELLIPSOIDAL_DRIFT = []  # whether EllipsoidEstimator.predict takes an ellipsoidal drift set (probed once)
+
+
+def _ellipsoid_part_drift(ds):
+    """The drift argument for the ellipsoid part: the set itself, or the box around an ellipsoidal one.
+
+    An ellipsoidal drift set goes to :meth:`EllipsoidEstimator.predict` as an
+    :class:`~setmembership.sets.Ellipsoid` when that method takes one; otherwise
+    its bounding box, :math:`\bar\delta_i = \sqrt{W_{ii}}`, which contains it
+    (a sound, looser step).
+    """
+    if ds.kind == "box":
+        return ds.delta
+    if not _ELLIPSOIDAL_DRIFT:
+        try:
+            EllipsoidEstimator.from_box([-1.0], [1.0]).predict(Ellipsoid(np.zeros(1), np.full((1, 1), 1e-2)))
+            _ELLIPSOIDAL_DRIFT.append(True)
+        except (TypeError, ValueError):
+            _ELLIPSOIDAL_DRIFT.append(False)
+    if _ELLIPSOIDAL_DRIFT[0]:
+        return Ellipsoid(np.zeros(ds.W.shape[0]), ds.W)
+    return ds.box()
 
 
 class _Part:
@@ -100,6 +122,11 @@ class ValidatedEstimator:
         Every this many stored strips, drop those made redundant by the
         ellipsoid (the O(n^2) pre-filter of :meth:`PolytopeEstimator.prune`),
         which bounds the memory and the cost of validation. ``None``: never.
+    drift : float, array_like (n,), Box or Ellipsoid, optional
+        For a time-varying parameter: a bound on its change per sample, a box
+        :math:`\theta_{k+1} - \theta_k \in [-\delta, \delta]` or an ellipsoid
+        :math:`\{d : d^\top W^{-1} d \le 1\}` (see :attr:`drift`). Each sample is
+        then preceded by the drift step :meth:`predict` of both parts.
 
     Attributes
     ----------
@@ -128,10 +155,23 @@ class ValidatedEstimator:
     ellipsoid centre is falsified; :meth:`interval_hull` and
     :meth:`predict_interval` solve 2n (2 per row) LPs unless ``exact=False``,
     which gives the ellipsoid's bounds for free (wider, still sound).
+
+    **Drift.** :meth:`predict` takes the drift step in both parts: the
+    ellipsoid grows to an outer bound of its sum with the drift set, the
+    stored half-spaces move out by the drift set's support
+    (:meth:`PolytopeEstimator.predict`). Each part is then a sound outer bound
+    of the exact set of the drifting parameter, so the design's logic holds:
+    a strip that misses the ellipsoid is inconsistent with the data *and* the
+    drift bound; a centre that satisfies every (moved) stored half-space is a
+    point of the polytope part. The ellipsoid need not contain the polytope
+    part any more (the moved half-spaces are looser than the exact sum), so a
+    prune may drop half-spaces that the moved polytope still needed: the
+    polytope part then grows, still a sound bound, and its intersection with
+    the ellipsoid is unchanged.
     """
 
     def __init__(self, prior, *, method=config.DEFAULT_METHOD, on_inconsistent=config.DEFAULT_ON_INCONSISTENT,
-                 tighten=True, prune_every=None):
+                 tighten=True, prune_every=None, drift=None):
         if not isinstance(prior, (Box, Polytope)):
             raise ValueError(f"prior must be a Box or a Polytope, got {type(prior).__name__}")
         if prune_every is not None and (int(prune_every) != prune_every or prune_every < 1):
@@ -158,6 +198,8 @@ class ValidatedEstimator:
         self.last_solve = {"wall_s": 0.0, "iterations": 0, "fallback": False, "violated_row": -1}
         self._center = None
         self._since_prune = 0
+        self._drifted = False  # a drift step since the last reset: the prior rows have moved
+        self.drift = drift
 
     # ------------------------------------------------------------------ state
     @property
@@ -208,6 +250,7 @@ class ValidatedEstimator:
             self.ellipsoid_estimator.shape = shape
         self._center = None
         self._since_prune = 0
+        self._drifted = False
 
     def copy(self):
         """An independent copy."""
@@ -309,6 +352,101 @@ class ValidatedEstimator:
         return (f"ValidatedEstimator(n_params={self.n_params}, method={self.method!r}, "
                 f"n_strips={self.n_strips}, n_fallbacks={self.n_fallbacks}/{self.n_validations})")
 
+    # ------------------------------------------------------------- drift step
+    @property
+    def drift(self):
+        r"""Drift bound per sample (a copy), or ``None``: the box's half-widths, or an :class:`~setmembership.sets.Ellipsoid`.
+
+        Set it to a scalar or ``(n,)`` vector of half-widths, a symmetric
+        :class:`~setmembership.sets.Box`, an :class:`~setmembership.sets.Ellipsoid`
+        centred at 0, or ``None``. When set, every sample (:meth:`update` call, or
+        ``rows_per_sample`` rows of :meth:`update_batch`) is preceded by
+        :meth:`predict` with it.
+        """
+        from .parallelotope import _drift_public
+
+        return _drift_public(self._drift)
+
+    @drift.setter
+    def drift(self, value):
+        self._drift = None if value is None else as_drift_set(value, self.n_params, "drift")
+
+    def predict(self, drift=None):
+        r"""Drift step in both parts: each becomes a sound outer bound of its sum with the drift set.
+
+        The ellipsoid part: :meth:`EllipsoidEstimator.predict` (an ellipsoidal
+        drift set is passed on as such when that method takes one, else as its
+        bounding box). The polytope part: :meth:`PolytopeEstimator.predict`
+        (every stored half-space moves out by the drift set's support along its
+        normal). The validated centre is computed again when asked for.
+
+        Parameters
+        ----------
+        drift : float, array_like (n,), Box or Ellipsoid, optional
+            The drift set (see :attr:`drift`). Default: the :attr:`drift` option.
+
+        Returns
+        -------
+        Status
+            ``UPDATED``, or ``NO_INFORMATION`` for a zero drift.
+
+        Raises
+        ------
+        ValueError
+            A bad drift bound, none given and none set, or a grown set beyond the
+            float64 range; both parts are then unchanged.
+        """
+        if drift is None:
+            if self._drift is None:
+                raise ValueError("drift must be given (the estimator has no drift option set)")
+            ds = self._drift
+        else:
+            ds = as_drift_set(drift, self.n_params, "drift")
+        return self._predict(ds)
+
+    def _predict(self, ds):
+        if ds.is_zero():
+            return Status.NO_INFORMATION
+        self._save_ellipsoid()
+        self.ellipsoid_estimator.predict(_ellipsoid_part_drift(ds))  # ValueError: unchanged
+        try:
+            self.polytope_estimator.predict(ds)
+        except BaseException:
+            self._restore_ellipsoid()
+            raise
+        self._drifted = True
+        self._center = None
+        return Status.UPDATED
+
+    def _update_drifting(self, phi, y, bound, batch, rps=None):
+        """Both parts, sample by sample (``rps`` rows each; default: the call is one sample), the drift step first.
+
+        The call is atomic: on an error both parts are as before it.
+        """
+        P, Y, G, scalar = self.polytope_estimator._validate_rows(phi, y, bound, batch)  # ValueError: unchanged
+        m = Y.shape[0]
+        rps = max(1, m) if rps is None else rps
+        out = np.empty(m, dtype=np.int8)
+        if m == 0:
+            return out
+        saved = self.copy()
+        try:
+            for i in range(0, m, rps):
+                j = min(m, i + rps)
+                self._predict(self._drift)
+                try:
+                    out[i:j] = self._update(P[i:j], Y[i:j], G[i:j], batch=True)
+                except InconsistentDataError as err:
+                    row = err.row + i
+                    msg, prefix = str(err), f"row {err.row}:"
+                    if msg.startswith(prefix):
+                        msg = f"row {row}:" + msg[len(prefix):]
+                    raise InconsistentDataError(msg, row=row, residual=err.residual, bound=err.bound) from None
+        except BaseException:
+            self.__dict__.update(saved.__dict__)
+            raise
+        return out
+
     # ---------------------------------------------------------------- updates
     def update(self, phi, y, bound):
         """Process one measurement in both parts (same signature as :meth:`EllipsoidEstimator.update`).
@@ -334,12 +472,15 @@ class ValidatedEstimator:
         -------
         Status or ndarray of int8
         """
-        st = self._update(phi, y, bound, batch=False)
+        if self._drift is not None:  # the call is one sample
+            st = self._update_drifting(phi, y, bound, False)
+        else:
+            st = self._update(phi, y, bound, batch=False)
         self._count(st)
         single = np.ndim(phi) == 1  # valid after _update accepted phi
         return Status(int(st[0])) if single else st
 
-    def update_batch(self, Phi, y, bound=None, *, bounds=None):
+    def update_batch(self, Phi, y, bound=None, *, bounds=None, rows_per_sample=1):
         """Process a whole record in both parts (see :meth:`EllipsoidEstimator.update_batch`).
 
         Parameters
@@ -349,11 +490,21 @@ class ValidatedEstimator:
         bound : float or array_like, shape (N,)
         bounds : float or array_like, shape (N,), optional
             The earlier name of ``bound``, still accepted.
+        rows_per_sample : int
+            With a :attr:`drift` option: rows per sample (the drift step of both
+            parts comes before each sample's first row). Default 1.
 
         Returns
         -------
         ndarray of int8, shape (N,)
         """
+        if self._drift is not None:
+            rps = as_real_scalar(rows_per_sample, "rows_per_sample")
+            if not (rps >= 1 and rps == int(rps)):
+                raise ValueError(f"rows_per_sample must be a positive integer, got {rows_per_sample!r}")
+            st = self._update_drifting(Phi, y, one_bound(bound, bounds), True, int(rps))
+            self._count(st)
+            return st
         st = self._update(Phi, y, one_bound(bound, bounds), batch=True)
         self._count(st)
         return st
@@ -458,7 +609,11 @@ class ValidatedEstimator:
         c = self.ellipsoid_estimator.center.copy()
         Phi, lo, hi = self.polytope_estimator.strips
         row = first_violated_strip(Phi, lo, hi, c, config.VALIDATION_TOL)
-        in_prior = self.prior.contains(c)
+        if self._drifted:  # the prior's rows have moved with the drift: check the moved ones
+            A0, b0 = self.polytope_estimator._A0, self.polytope_estimator._b0
+            in_prior = first_violated_strip(A0, np.full(b0.shape[0], -np.inf), b0, c, config.VALIDATION_TOL) < 0
+        else:
+            in_prior = self.prior.contains(c)
         if row < 0 and in_prior:
             self.last_solve = {"wall_s": time.perf_counter() - t0, "iterations": 0, "fallback": False,
                                "violated_row": -1}
