@@ -606,9 +606,12 @@ class ExactPolytopeEstimator(_RecursiveSet):
                            W, bnew, self._Vb, self._work, self._neg)
         if code != vk.REPAIR:
             return code
+        self.n_rebuilds += 1
+        code = self._rebuild_dd(bnew)
+        if code == kernels.UPDATED:
+            return code
         keep = self._alive.astype(bool)
         A, b = self._A[keep].copy(), bnew[keep]
-        self.n_rebuilds += 1
         while True:
             code = self._rebuild(A, b)
             if code not in _FULL:
@@ -621,6 +624,28 @@ class ExactPolytopeEstimator(_RecursiveSet):
         if code == kernels.UNRESOLVED:
             self._enter_fallback(code, self._n_seen, reason="the drift step could not rebuild the vertices")
             return self._par._k_predict(ds)
+        return code
+
+    def _rebuild_dd(self, bnew):
+        """The shifted polytope by double description (numba) from a box that contains it; a status code.
+
+        :func:`~setmembership._vertex_kernels.vp_shifted_box` bounds it by LP duality at the
+        old extreme vertices, :func:`~setmembership._vertex_kernels.vp_rebuild` cuts that box
+        by every shifted facet. ``REPAIR`` (or a FULL code): not done, the state unchanged.
+        """
+        n = self._n
+        lower, upper = np.empty(n), np.empty(n)
+        if not vk.vp_shifted_box(self._V, self._inc, self._meta, self._A, self._b, self._alive, bnew, lower, upper,
+                                 self._work):
+            return vk.REPAIR
+        V, inc = np.zeros_like(self._V), np.zeros_like(self._inc)
+        A, b, alive = np.zeros_like(self._A), np.zeros_like(self._b), np.zeros_like(self._alive)
+        meta, vmax = self._meta.copy(), np.empty_like(self._vmax)
+        code = vk.vp_rebuild(V, inc, meta, A, b, alive, vmax, self._A, bnew, self._alive, lower, upper, self._Vb,
+                             self._incb, self._s, self._idx, self._zw, self._work)
+        if code == kernels.UPDATED:
+            self._V[:], self._inc[:], self._A[:], self._b[:], self._alive[:] = V, inc, A, b, alive
+            self._meta[:], self._vmax[:] = meta, vmax
         return code
 
     def _rebuild(self, A, b):
@@ -641,12 +666,17 @@ class ExactPolytopeEstimator(_RecursiveSet):
                 return kernels.UNRESOLVED
             return self._install(np.array([[lo], [hi]]), [[int(idn)], [int(iu)]], A, b)
         nr = row_norms(A)
-        res = chebyshev_lp(A / nr[:, None], b / nr)
-        scale = float(np.abs(b / nr).max())
-        if res.status != "optimal" or not res.value > vk.VERTEX_RTOL * scale:
-            return kernels.UNRESOLVED
+        scale = float(np.abs(b / nr).max()) + float(self._vmax[:n].max())
+        # interior point: the mean of the old vertices is inside the old set, which the shifted one
+        # contains; the Chebyshev LP only when it is too close to a facet for qhull
+        x0 = self._V[:int(self._meta[0])].mean(axis=0)
+        if not float(((b - A @ x0) / nr).min()) > 1e-6 * scale:
+            res = chebyshev_lp(A / nr[:, None], b / nr)
+            if res.status != "optimal" or not res.value > vk.VERTEX_RTOL * scale:
+                return kernels.UNRESOLVED
+            x0 = res.x
         try:
-            hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), res.x)
+            hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), x0)
         except QhullError:
             return kernels.UNRESOLVED
         return self._install(hs.intersections, hs.dual_facets, A, b)
