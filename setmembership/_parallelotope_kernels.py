@@ -57,6 +57,7 @@ __all__ = ["workspace_size", "state_size", "par_extent", "par_update", "par_upda
 
 _ROUNDING_GUARD = config.ROUNDING_GUARD
 _MIN_STRIP_RATIO = config.MIN_STRIP_RATIO
+_DRIFT_MAX_BOUND = config.DRIFT_MAX_BOUND
 _UNIT_ROUNDOFF = 2.0 ** -53
 _TINY = 2.2250738585072014e-308
 #: Number of status counters in the packed state.
@@ -476,8 +477,9 @@ def par_predict(R, lo, hi, M, H, kind, delta, W, work):
     int
         :data:`UPDATED`; :data:`NO_INFORMATION` for a zero drift;
         :data:`INVALID_INPUT` for a negative or non-finite ``delta`` or a
-        non-finite ``W``; :data:`UNRESOLVED` when a grown bound would leave the
-        float64 range. The state changes only on :data:`UPDATED`.
+        non-finite ``W``; :data:`UNRESOLVED` when a grown bound would exceed
+        ``config.DRIFT_MAX_BOUND`` in magnitude. The state changes only on
+        :data:`UPDATED`.
     """
     n = lo.shape[0]
     if _drift_invalid(kind, delta, W):
@@ -492,8 +494,7 @@ def par_predict(R, lo, hi, M, H, kind, delta, W, work):
     s = work[0:n]
     for k in range(n):
         s[k] = _drift_support(R[k], kind, delta, W, guard)
-        if not (abs(lo[k] - s[k]) * (1.0 + 4.0 * _UNIT_ROUNDOFF) < math.inf
-                and abs(hi[k] + s[k]) * (1.0 + 4.0 * _UNIT_ROUNDOFF) < math.inf):
+        if not (abs(lo[k] - s[k]) < _DRIFT_MAX_BOUND and abs(hi[k] + s[k]) < _DRIFT_MAX_BOUND):
             return UNRESOLVED
     for k in range(n):
         lo[k] = lo[k] - s[k] - 2.0 * _UNIT_ROUNDOFF * (abs(lo[k]) + s[k])

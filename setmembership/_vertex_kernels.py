@@ -639,7 +639,7 @@ def vp_shift(V, inc, meta, A, b, alive, vmax, kind, delta, W, bnew, Vb, work, va
     int
         :data:`UPDATED`; :data:`NO_INFORMATION` (zero drift, nothing changed);
         :data:`INVALID_INPUT` (a negative or non-finite drift);
-        :data:`UNRESOLVED` (a shifted bound beyond float64; nothing changed);
+        :data:`UNRESOLVED` (a shifted bound beyond ``config.DRIFT_MAX_BOUND``; nothing changed);
         :data:`REPAIR` (the combinatorics may change: nothing changed, ``bnew``
         holds the shifted facets for the caller's rebuild).
     """
@@ -659,7 +659,7 @@ def vp_shift(V, inc, meta, A, b, alive, vmax, kind, delta, W, bnew, Vb, work, va
         if alive[f]:
             h = _drift_support(A[f], kind, delta, W, guard)
             t = b[f] + h + 2.0 * _UNIT_ROUNDOFF * (abs(b[f]) + h)
-            if not abs(t) * (1.0 + 4.0 * _UNIT_ROUNDOFF) < math.inf:
+            if not abs(t) < config.DRIFT_MAX_BOUND:
                 return UNRESOLVED
             bnew[f] = t
     nv = meta[0]

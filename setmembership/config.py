@@ -205,3 +205,10 @@ EXACT_MAX_VERTICES = 4000
 
 #: Exact recursive polytope: default number of facet slots (rounded up to a multiple of 64).
 EXACT_MAX_FACETS = 512
+
+#: Drift steps (``predict`` of the parallelotope, the polytopes and the validated
+#: estimator): a step that would take a bound of the set beyond this magnitude is
+#: refused (``ValueError``, state unchanged). The vertex, extent and LP computations
+#: on the grown set need headroom below the float64 maximum (about 1.8e308).
+DRIFT_MAX_BOUND = 1e300
+__all__ += ["DRIFT_MAX_BOUND"]

@@ -122,7 +122,7 @@ class _RecursiveSet:
     for the drift step ``_k_predict(drift_set) -> code`` (state unchanged
     unless ``UPDATED``) and ``_k_rows_drift(Phi, y, b, statuses, stop, rps,
     phase) -> stop`` (a drift step before each sample; a drift step that
-    would leave the float64 range stops at its row with ``UNRESOLVED``).
+    would exceed ``config.DRIFT_MAX_BOUND`` stops at its row with ``UNRESOLVED``).
     Instances keep the ``drift=`` option in ``_drift`` (``None`` or a
     :class:`~setmembership._validation.DriftSet`).
     """
@@ -251,7 +251,8 @@ class _RecursiveSet:
                                     phi_name=phi_name, bound_name=bound_name)
             if statuses[row] == kernels.UNRESOLVED:  # a drift step beyond float64: nothing of the call is kept
                 self._restore(snap)
-                raise ValueError(f"drift: the grown set does not fit float64 (row {row}; state unchanged)")
+                raise ValueError(f"drift: the grown set would exceed {config.DRIFT_MAX_BOUND:g} in magnitude "
+                                 f"(row {row}; state unchanged)")
             if self._policy == "raise":
                 self._restore(snap)
                 tmp = self.copy()
@@ -333,7 +334,7 @@ class _RecursiveSet:
         ValueError
             A bad drift bound (negative, non-finite, wrong length, not
             centred at 0, not positive definite), none given and none set, or
-            a grown set that leaves the float64 range; the state is unchanged.
+            a grown set beyond ``config.DRIFT_MAX_BOUND``; the state is unchanged.
         """
         if drift is None:
             if self._drift is None:
@@ -343,7 +344,8 @@ class _RecursiveSet:
             ds = as_drift_set(drift, self._n, "drift")
         code = self._k_predict(ds)
         if code == kernels.UNRESOLVED:
-            raise ValueError("drift: the grown set does not fit float64 (state unchanged)")
+            raise ValueError(f"drift: the grown set would exceed {config.DRIFT_MAX_BOUND:g} in magnitude "
+                             "(state unchanged)")
         if code == kernels.INVALID_INPUT:
             raise ValueError("drift must be finite and >= 0 (state unchanged)")
         return _STATUS[code]

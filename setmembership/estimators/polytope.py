@@ -720,7 +720,7 @@ class PolytopeEstimator:
         ValueError
             A bad drift bound (negative, non-finite, wrong length, not centred at 0,
             not positive definite), none given and none set, or a grown set beyond
-            the float64 range; the state is unchanged.
+            ``config.DRIFT_MAX_BOUND`` in magnitude; the state is unchanged.
         """
         if drift is None:
             if self._drift is None:
@@ -736,15 +736,15 @@ class PolytopeEstimator:
         n, m = self._n, self._m
         guard = config.ROUNDING_GUARD * (n + 2) * _U
         box = ds.box() * (1.0 + guard)
-        L = self._outer_lower - box
-        U = self._outer_upper + box
-        L = L - 2 * _U * np.abs(L)
-        U = U + 2 * _U * np.abs(U)
 
         def out(b, s):  # b + s rounded up (infinite b, a pruned side, stays infinite)
             return b + s + 2 * _U * (np.abs(b) + s)
 
         with np.errstate(invalid="ignore", over="ignore"):
+            L = self._outer_lower - box
+            U = self._outer_upper + box
+            L = L - 2 * _U * np.abs(L)
+            U = U + 2 * _U * np.abs(U)
             b0 = np.minimum(out(self._b0, _support_up(ds, self._A0)), _box_max_up(self._A0, L, U))
             phi = self._phi[:m]
             s = _support_up(ds, phi)
@@ -752,11 +752,12 @@ class PolytopeEstimator:
             lo = self._lo[:m]
             hi = np.where(np.isfinite(hi), np.minimum(out(hi, s), _box_max_up(phi, L, U)), hi)
             lo = np.where(np.isfinite(lo), -np.minimum(out(-lo, s), _box_max_up(-phi, L, U)), lo)
-        if not (np.isfinite(L).all() and np.isfinite(U).all() and np.isfinite(b0).all()
+        big = config.DRIFT_MAX_BOUND
+        if not ((np.abs(L) < big).all() and (np.abs(U) < big).all() and (np.abs(b0) < big).all()
                 and not np.isnan(hi).any() and not np.isnan(lo).any()
-                and np.isfinite(hi[np.isfinite(self._hi[:m])]).all()
-                and np.isfinite(lo[np.isfinite(self._lo[:m])]).all()):
-            raise ValueError("drift: the grown set does not fit float64 (state unchanged)")
+                and (np.abs(hi[np.isfinite(self._hi[:m])]) < big).all()
+                and (np.abs(lo[np.isfinite(self._lo[:m])]) < big).all()):
+            raise ValueError(f"drift: the grown set would exceed {big:g} in magnitude (state unchanged)")
         # new arrays, not writes into the old ones: a snapshot taken before stays valid
         new_lo, new_hi = self._lo.copy(), self._hi.copy()
         new_lo[:m], new_hi[:m] = lo, hi

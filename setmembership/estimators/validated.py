@@ -21,7 +21,7 @@ _ELLIPSOIDAL_DRIFT = []  # whether EllipsoidEstimator.predict takes an ellipsoid
 
 
 def _ellipsoid_part_drift(ds):
-    """The drift argument for the ellipsoid part: the set itself, or the box around an ellipsoidal one.
+    r"""The drift argument for the ellipsoid part: the set itself, or the box around an ellipsoidal one.
 
     An ellipsoidal drift set goes to :meth:`EllipsoidEstimator.predict` as an
     :class:`~setmembership.sets.Ellipsoid` when that method takes one; otherwise
@@ -393,8 +393,9 @@ class ValidatedEstimator:
         Raises
         ------
         ValueError
-            A bad drift bound, none given and none set, or a grown set beyond the
-            float64 range; both parts are then unchanged.
+            A bad drift bound, none given and none set, or a grown set beyond
+            ``config.DRIFT_MAX_BOUND`` in magnitude (or, for the ellipsoid part, the
+            float64 range); both parts are then unchanged.
         """
         if drift is None:
             if self._drift is None:
