@@ -162,8 +162,10 @@ class _RecursiveSet:
         yf = as_real_scalar(y, "y", finite=False)
         bf = as_real_scalar(bound, "bound", finite=False)
         if self._drift is not None:
-            st = self._update_rows(phi[None, :], np.array([yf]), np.array([bf]), "phi", "bound", 1, single=True)
-            return _STATUS[int(st[0])]
+            if not (np.isfinite(phi).all() and math.isfinite(yf) and 0.0 < bf < math.inf):
+                # the checked path raises the error that names the argument
+                self._update_rows(phi[None, :], np.array([yf]), np.array([bf]), "phi", "bound", 1, single=True)
+            return self._update_one_drifting(phi, yf, bf)
         code = self._k_one(phi, yf, bf)
         if code == kernels.INVALID_INPUT:
             self._raise_invalid(phi[None, :], np.array([yf]), np.array([bf]), single=True)
@@ -174,6 +176,26 @@ class _RecursiveSet:
                 self._count(kernels.INCONSISTENT)
             else:
                 code = self._reset_and_apply(phi, yf, bf)
+        return _STATUS[code]
+
+    def _update_one_drifting(self, phi, y, bound):
+        """One valid strip with the drift option: the drift step, then the strip (the call is atomic)."""
+        snap = self._snapshot() if self._policy == "raise" else None
+        code = self._k_predict(self._drift)
+        if code == kernels.UNRESOLVED:  # nothing changed
+            raise ValueError(f"drift: the grown set would exceed {config.DRIFT_MAX_BOUND:g} in magnitude "
+                             "(state unchanged)")
+        code = self._k_one(phi, y, bound)
+        if code == kernels.INCONSISTENT:
+            if self._policy == "raise":
+                try:
+                    self._raise_inconsistent(phi, y, bound, 0)  # against the set the strip met
+                finally:
+                    self._restore(snap)
+            if self._policy == "status":
+                self._count(kernels.INCONSISTENT)
+            else:
+                code = self._reset_and_apply(phi, y, bound)
         return _STATUS[code]
 
     def update_batch(self, Phi, y, bounds=None, *, bound=None, rows_per_sample=1):
