@@ -725,7 +725,7 @@ def vp_shift(V, inc, meta, A, b, alive, vmax, kind, delta, W, bnew, Vb, work, va
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def vp_shifted_box(V, inc, meta, A, b, alive, bnew, lower, upper, work):
-    r"""A box that contains the shifted polytope :math:`\{x : a_f^\top x \le b'_f\}`, from LP duality; False if none found.
+    r"""A box that contains the shifted polytope :math:`\{x : a_f^\top x \le b'_f\}` (LP duality); False if none.
 
     For each axis and sign, the vertex :math:`v` of the old polytope that is
     extreme along :math:`\pm e_j` is an LP optimum; on its ``n`` facets

@@ -170,3 +170,23 @@ def test_copy_reset_pickle_and_centres():
     np.testing.assert_allclose(lo, -10.0)
     np.testing.assert_allclose(hi, 10.0)
     assert abs(est.volume() - 20.0 ** n) < 1e-6 * 20.0 ** n
+
+
+def test_the_drift_option_runs_per_sample_in_the_compiled_rows_loop():
+    # update_batch with rows_per_sample gives what one drift step and the strips per call give
+    rng = np.random.default_rng(21)
+    n, S = 3, 500
+    W = np.diag([1e-6, 4e-6, 9e-6])
+    from setmembership.sets import Ellipsoid
+    a = ParallelotopeEstimator.from_box(-5 * np.ones(n), 5 * np.ones(n), drift=Ellipsoid(np.zeros(n), W))
+    b = ParallelotopeEstimator.from_box(-5 * np.ones(n), 5 * np.ones(n))
+    Phi = rng.normal(size=(3 * S, n))
+    y = Phi @ np.array([0.3, -0.2, 0.1]) + rng.uniform(-0.1, 0.1, 3 * S)
+    a.update_batch(Phi, y, 0.1, rows_per_sample=3)
+    for k in range(S):
+        b.predict(Ellipsoid(np.zeros(n), W))
+        b.update_batch(Phi[3 * k:3 * k + 3], y[3 * k:3 * k + 3], 0.1)
+    np.testing.assert_array_equal(a.rows, b.rows)
+    np.testing.assert_array_equal(a.bounds[0], b.bounds[0])
+    np.testing.assert_array_equal(a.bounds[1], b.bounds[1])
+    assert a.counts == b.counts

@@ -748,3 +748,29 @@ def test_symmetric_api_from_box_keyword_options_counts_predict_interval():
     c = est.center
     c[0] = 1e9
     assert est.center[0] != 1e9  # a copy, not the live array
+
+
+def test_predict_moves_every_row_by_its_support_clipped_to_the_grown_box_and_keeps_the_witness():
+    rng = np.random.default_rng(31)
+    n = 3
+    est = PolytopeEstimator.from_box(-np.ones(n), np.ones(n))
+    Phi = rng.normal(size=(40, n))
+    est.update_batch(Phi, Phi @ np.array([0.2, -0.1, 0.4]) + rng.uniform(-0.1, 0.1, 40), 0.1)
+    lower, upper = est.interval_hull()       # a tight outer box
+    c = est.center                           # caches the Chebyshev centre
+    A, b, w = est.A, est.b, est.witness
+    delta = np.array([0.01, 0.02, 0.0])
+    assert est.predict(delta) == Status.UPDATED
+    A2, b2 = est.A, est.b
+    np.testing.assert_array_equal(A, A2)
+    h = np.abs(A) @ delta
+    assert (b2 <= b + h + 1e-12 * (1 + np.abs(b))).all()
+    # every row is moved by its support or clipped to the grown outer box, whichever is tighter
+    # (the prior's rows come in to the box: the set lies in it)
+    box_max = np.maximum(A * (lower - delta), A * (upper + delta)).sum(axis=1)
+    assert (b2 >= np.minimum(b + h, box_max) - 1e-12 * (1 + np.abs(b))).all()
+    np.testing.assert_array_equal(est.witness, w)   # still in the (larger) set
+    assert est.contains(c)
+    lo2, up2 = est.interval_hull()
+    assert (lo2 <= lower - delta + 1e-9).all() and (up2 >= upper + delta - 1e-9).all()
+    assert (lo2 >= lower - delta - 1e-9).all() and (up2 <= upper + delta + 1e-9).all()

@@ -200,3 +200,31 @@ def test_ellipsoid_estimator_from_a_set():
         EllipsoidEstimator([0.0, 0.0])
     with pytest.raises(TypeError):
         EllipsoidEstimator(np.zeros(2), np.eye(2), "min-trace")  # options are keyword-only
+
+
+def test_a_drifting_parameter_that_leaves_the_prior_is_validated_against_the_moved_prior_rows():
+    # the truth walks out of the prior box [-1, 1]^2; with the drift option the prior's rows move
+    # with it, so the ellipsoid centre (near the truth, outside the original prior) is unfalsified
+    rng = np.random.default_rng(0)
+    n, N, bound, delta = 2, 80, 0.05, 0.01
+    theta = 0.9 + delta * np.arange(N)[:, None] * np.ones(n)   # ends at 1.69 in both entries
+    Phi = rng.normal(size=(N, n))
+    y = np.einsum("ij,ij->i", Phi, theta) + rng.uniform(-bound, bound, N)
+    est = ValidatedEstimator(Box(-np.ones(n), np.ones(n)), drift=delta)
+    codes = est.update_batch(Phi, y, bound)
+    assert not (codes == Status.INCONSISTENT).any()
+    c = est.center
+    assert (c > 1.0).any()                      # outside the original prior
+    assert not est.last_solve["fallback"]       # validated: no LP
+    assert est.contains(c) and est.contains(theta[-1], tol=1e-7)
+    assert est.ellipsoid_estimator.contains(theta[-1], tol=1e-7)
+    # without the drift option the same data empty the constant-parameter set
+    with pytest.raises(InconsistentDataError):
+        ValidatedEstimator(Box(-np.ones(n), np.ones(n))).update_batch(Phi, y, bound)
+    # a predict of both parts, atomic on bad input
+    A, b = est.polytope_estimator.A, est.polytope_estimator.b
+    with pytest.raises(ValueError, match="drift"):
+        est.predict([0.1, -0.1])
+    np.testing.assert_array_equal(est.polytope_estimator.b, b)
+    assert est.predict() == Status.UPDATED
+    assert (est.polytope_estimator.b >= b).all() and est.polytope_estimator.A.shape == A.shape

@@ -582,7 +582,7 @@ class ExactPolytopeEstimator(_RecursiveSet):
     # ------------------------------------------------------------- drift step
     @property
     def drift(self):
-        r"""Drift bound per sample (a copy), or ``None``: the box's half-widths, or an :class:`~setmembership.sets.Ellipsoid`.
+        r"""Drift bound per sample (a copy): the box's half-widths, an ``Ellipsoid``, or ``None``.
 
         Set it to a scalar or ``(n,)`` vector of half-widths, a symmetric
         :class:`~setmembership.sets.Box`, an :class:`~setmembership.sets.Ellipsoid`

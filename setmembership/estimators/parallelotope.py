@@ -88,7 +88,7 @@ def _drift_option(value, n):
 
 
 def _drift_public(ds):
-    """The drift option as the user sees it: ``None``, the box's half-widths, or an :class:`~setmembership.sets.Ellipsoid`."""
+    """The drift option as the user sees it: ``None``, the box's half-widths, or an ``Ellipsoid``."""
     if ds is None:
         return None
     if ds.kind == "box":
@@ -311,7 +311,7 @@ class _RecursiveSet:
 
     @property
     def drift(self):
-        r"""Drift bound per sample (a copy), or ``None``: the box's half-widths, or an :class:`~setmembership.sets.Ellipsoid`.
+        r"""Drift bound per sample (a copy): the box's half-widths, an ``Ellipsoid``, or ``None``.
 
         Set it to a scalar or ``(n,)`` vector of half-widths (the box
         :math:`\theta_{k+1} - \theta_k \in [-\delta, \delta]`), a

@@ -668,7 +668,7 @@ class PolytopeEstimator:
     # ------------------------------------------------------------ drift step
     @property
     def drift(self):
-        r"""Drift bound per sample (a copy), or ``None``: the box's half-widths, or an :class:`~setmembership.sets.Ellipsoid`.
+        r"""Drift bound per sample (a copy): the box's half-widths, an ``Ellipsoid``, or ``None``.
 
         Set it to a scalar or ``(n,)`` vector of half-widths (the box
         :math:`\theta_{k+1} - \theta_k \in [-\delta, \delta]`), a
