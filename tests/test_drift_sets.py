@@ -422,3 +422,29 @@ def test_copy_and_pickle_keep_the_drift_option(name, kind):
     if kind == "box":
         d[:] = 1.0
         np.testing.assert_array_equal(est.drift, drift)
+
+
+def test_a_drift_step_past_the_exact_polytopes_cap_falls_back_soundly(monkeypatch):
+    """The wiring of the cap in the drift step: the in-place move refused, both rebuilds out of room
+    and no room to grow: the parallelotope takes over from the interval hull and takes the step."""
+    from setmembership import _vertex_kernels as vk
+
+    rng = np.random.default_rng(15)
+    n = 3
+    delta = np.array([0.01, 0.02, 0.03])
+    est = make("exact", n)
+    theta, Phi, y = walk(rng, n, 50, lambda r, N: np.zeros((N, n)), 0.1)
+    est.update_batch(Phi, y, 0.1)
+    V = est.vertices
+    monkeypatch.setattr(vk, "vp_shift", lambda *args: vk.REPAIR)
+    monkeypatch.setattr(est, "_rebuild_dd", lambda bnew: vk.FULL_VERTICES)
+    monkeypatch.setattr(est, "_rebuild", lambda A, b: vk.FULL_VERTICES)
+    est._max_vertices = est._V.shape[0]  # no room to grow
+    with pytest.warns(RuntimeWarning, match="max_vertices"):
+        assert est.predict(delta) == Status.UPDATED
+    assert not est.is_exact and est.fallback["reason"] == "more vertices than max_vertices"
+    lo, hi = est.interval_hull()
+    assert (lo <= V.min(axis=0) - delta).all() and (hi >= V.max(axis=0) + delta).all()
+    for v in V:  # the old vertices plus any corner of the drift box
+        for s in (-1.0, 1.0):
+            assert est.contains(v + s * delta, tol=1e-9)
