@@ -94,6 +94,9 @@ class ExactPolytopeEstimator(_RecursiveSet):
         ``None`` while the description is exact; after a fall-back,
         ``{"at_strip": k, "reason": ..., "n_vertices": ..., "n_facets": ...}``
         (``k`` strips had been processed).
+    n_rebuilds : int
+        Drift steps (:meth:`predict`) whose vertices had to be rebuilt because
+        the combinatorics changed (see the notes), since construction.
 
     Notes
     -----
@@ -125,9 +128,15 @@ class ExactPolytopeEstimator(_RecursiveSet):
     vertex can meet another facet on the way (every vertex simple and strictly
     inside the facets it is not on, after the move) the vertices move in place
     in a numba kernel, :func:`setmembership._vertex_kernels.vp_shift`
-    (O(nv (n^3 + n F))); otherwise qhull rebuilds them from the shifted facets
-    around their Chebyshev centre (:attr:`n_rebuilds` counts these), and the
-    complexity cap applies as for a cut. Sharp vertices move further than the
+    (O(nv (n^3 + n F))). Otherwise the description is rebuilt
+    (:attr:`n_rebuilds` counts these): a box that contains the shifted
+    polytope, from LP duality at the old extreme vertices, is cut by every
+    shifted facet by the double-description step, in numba
+    (:func:`~setmembership._vertex_kernels.vp_shifted_box`,
+    :func:`~setmembership._vertex_kernels.vp_rebuild`); qhull's half-space
+    intersection only if that fails. The complexity cap applies as for a cut
+    (the fall-back parallelotope starts from the interval hull before the
+    step and takes the step itself). Sharp vertices move further than the
     drift (by :math:`h/\sin` of half their angle), so the bound is looser than
     the exact sum where the set is thin.
 
