@@ -733,3 +733,307 @@ def set_box(lower, upper, vcap, n_words):
     meta = np.array([nv], dtype=np.int64)
     vmax = np.concatenate([np.maximum(np.abs(lower), np.abs(upper)), lower, upper])
     return V, inc, meta, A, bb, alive, vmax
+
+
+# ---------------------------------------------------------------------------
+# The drift step (time-varying parameters): every facet moves out by the drift
+# set's support along its normal.
+
+from ._parallelotope_kernels import DRIFT_BOX, _drift_invalid, _drift_support  # noqa: E402
+
+__all__ += ["vp_shift"]
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def vp_shift(V, inc, meta, A, b, alive, vmax, kind, delta, W, bnew, Vb, work, vabs):
+    r"""Drift step: move every facet out by the drift set's support, :math:`b_f \leftarrow b_f + h_D(a_f)`.
+
+    :math:`h_D(a) = |a|^\top\delta` for the box :math:`[-\delta, \delta]`,
+    :math:`\sqrt{a^\top W a}` for the ellipsoid :math:`\{d : d^\top W^{-1} d \le 1\}`
+    (each with its rounding bound, and the new right-hand side by two units of
+    its last place). The shifted polytope contains the Minkowski sum of the old
+    one and :math:`D` (for every point :math:`x + d`,
+    :math:`a_f^\top(x + d) \le b_f + h_D(a_f)`); for ``n >= 2`` it is larger
+    than the sum, which has extra facets.
+
+    The vertices are moved without a new double-description when the
+    combinatorics cannot change: every vertex is simple (on exactly ``n``
+    facets) and its moved position :math:`v' = v + A_F^{-1}(b'_F - A_F v)`
+    (one Newton step on its own facets, exact for this linear system) is
+    strictly inside every other facet, by more than the classification
+    tolerance :math:`\tau = \text{VERTEX\_RTOL}\,(|b'_f| + \sum_j |a_{fj}|
+    \max_i |v'_{ij}|)`. Along the path :math:`b + t\,h`, :math:`0 \le t \le 1`,
+    each :math:`v'(t)` and each slack :math:`a_f^\top v'(t) - b_f - t h_f` is
+    affine in :math:`t`, negative at both ends, hence throughout: no vertex
+    meets another facet, no basis changes, and the old incidences describe the
+    new polytope. O(nv (n^3 + F n)), no allocation.
+
+    Parameters
+    ----------
+    V, inc, meta, A, b, alive, vmax : arrays
+        The state (see the module notes), updated in place on :data:`UPDATED`.
+    kind : int
+        ``DRIFT_BOX`` or ``DRIFT_ELLIPSOID`` (:mod:`setmembership._parallelotope_kernels`).
+    delta : float64 array (n,)
+        The box's half-widths (read for a box).
+    W : float64 array (n, n)
+        The ellipsoid's shape, symmetric positive definite (read for an ellipsoid).
+    bnew : float64 array (F,)
+        Receives the shifted right-hand sides of every slot (also when the
+        vertices cannot be moved in place: the caller rebuilds from them).
+    Vb : float64 array (vcap, n)
+        Scratch for the moved vertices.
+    work : float64 array
+        Scratch, ``n * n + n`` entries.
+    vabs : float64 array (n,)
+        Scratch.
+
+    Returns
+    -------
+    int
+        :data:`UPDATED`; :data:`NO_INFORMATION` (zero drift, nothing changed);
+        :data:`INVALID_INPUT` (a negative or non-finite drift);
+        :data:`UNRESOLVED` (a shifted bound beyond ``config.DRIFT_MAX_BOUND``; nothing changed);
+        :data:`REPAIR` (the combinatorics may change: nothing changed, ``bnew``
+        holds the shifted facets for the caller's rebuild).
+    """
+    n = V.shape[1]
+    F = A.shape[0]
+    if _drift_invalid(kind, delta, W):
+        return INVALID_INPUT
+    if kind == DRIFT_BOX:
+        total = 0.0
+        for j in range(n):
+            total += delta[j]
+        if total == 0.0:
+            return NO_INFORMATION
+    guard = _ROUNDING_GUARD * (n + 2) * _UNIT_ROUNDOFF
+    for f in range(F):
+        bnew[f] = b[f]
+        if alive[f]:
+            h = _drift_support(A[f], kind, delta, W, guard)
+            t = b[f] + h + 2.0 * _UNIT_ROUNDOFF * (abs(b[f]) + h)
+            if not abs(t) < config.DRIFT_MAX_BOUND:
+                return UNRESOLVED
+            bnew[f] = t
+    nv = meta[0]
+    nw = inc.shape[1]
+    Mx = work[0:n * n].reshape((n, n))
+    r = work[n * n:n * n + n]
+    for i in range(nv):
+        k = 0
+        for w in range(nw):
+            word = inc[i, w]
+            if word == _ZERO:
+                continue
+            for bitpos in range(64):
+                if (word >> np.uint64(bitpos)) & _ONE:
+                    f = w * 64 + bitpos
+                    if f >= F or not alive[f]:
+                        continue
+                    if k >= n:
+                        return REPAIR  # a degenerate vertex (on more than n facets)
+                    s = bnew[f]
+                    for j in range(n):
+                        Mx[k, j] = A[f, j]
+                        s -= A[f, j] * V[i, j]
+                    r[k] = s
+                    k += 1
+        if k != n:
+            return REPAIR
+        if not _solve_inplace(Mx, r, n):
+            return REPAIR
+        for j in range(n):
+            Vb[i, j] = V[i, j] + r[j]
+    for j in range(n):
+        vabs[j] = 0.0
+    for i in range(nv):
+        for j in range(n):
+            if abs(Vb[i, j]) > vabs[j]:
+                vabs[j] = abs(Vb[i, j])
+    for f in range(F):
+        if not alive[f]:
+            continue
+        mag = abs(bnew[f])
+        for j in range(n):
+            mag += abs(A[f, j]) * vabs[j]
+        tol = _VERTEX_RTOL * mag
+        wf = f >> 6
+        bf = _bit(f)
+        for i in range(nv):
+            if inc[i, wf] & bf:
+                continue
+            s = -bnew[f]
+            for j in range(n):
+                s += A[f, j] * Vb[i, j]
+            if not s < -tol:
+                return REPAIR
+    for i in range(nv):
+        for j in range(n):
+            V[i, j] = Vb[i, j]
+    for f in range(F):
+        b[f] = bnew[f]
+    _vmax(V, nv, vmax)
+    return UPDATED
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def vp_shifted_box(V, inc, meta, A, b, alive, bnew, lower, upper, work):
+    r"""A box that contains the shifted polytope :math:`\{x : a_f^\top x \le b'_f\}` (LP duality); False if none.
+
+    For each axis and sign, the vertex :math:`v` of the old polytope that is
+    extreme along :math:`\pm e_j` is an LP optimum; on its ``n`` facets
+    :math:`F` the multipliers :math:`\lambda = A_F^{-\top}(\pm e_j) \ge 0` are
+    dual feasible for the shifted polytope too (same normals), so
+    :math:`\pm x_j = \lambda^\top A_F x \le \lambda^\top b'_F` over it. The
+    box is widened by ``1e-3`` of its width (plus rounding-level terms), so
+    that its faces are strictly outside. O(n (nv + n^3)).
+    """
+    n = V.shape[1]
+    nv = meta[0]
+    nw = inc.shape[1]
+    F = A.shape[0]
+    Mx = work[0:n * n].reshape((n, n))
+    r = work[n * n:n * n + n]
+    for j in range(n):
+        for sgn in (1.0, -1.0):
+            best = -math.inf
+            ib = -1
+            for i in range(nv):
+                t = sgn * V[i, j]
+                if t > best:
+                    best = t
+                    ib = i
+            if ib < 0:
+                return False
+            k = 0
+            mag = 0.0
+            # columns of Mx: the normals of the vertex's facets (Mx = A_F')
+            for w in range(nw):
+                word = inc[ib, w]
+                if word == _ZERO:
+                    continue
+                for bitpos in range(64):
+                    if (word >> np.uint64(bitpos)) & _ONE:
+                        f = w * 64 + bitpos
+                        if f >= F or not alive[f]:
+                            continue
+                        if k >= n:
+                            return False
+                        for q in range(n):
+                            Mx[q, k] = A[f, q]
+                        k += 1
+            if k != n:
+                return False
+            for q in range(n):
+                r[q] = sgn if q == j else 0.0
+            if not _solve_inplace(Mx, r, n):
+                return False
+            # r = lambda; the bound lambda' b'_F (facets visited in the same order)
+            k = 0
+            bound = 0.0
+            for w in range(nw):
+                word = inc[ib, w]
+                if word == _ZERO:
+                    continue
+                for bitpos in range(64):
+                    if (word >> np.uint64(bitpos)) & _ONE:
+                        f = w * 64 + bitpos
+                        if f >= F or not alive[f]:
+                            continue
+                        lam = r[k]
+                        if lam < 0.0:
+                            return False
+                        bound += lam * bnew[f]
+                        mag += abs(lam * bnew[f])
+                        k += 1
+            bound += 1e-12 * mag
+            if sgn > 0.0:
+                upper[j] = bound
+            else:
+                lower[j] = -bound
+    for j in range(n):
+        if not (lower[j] < upper[j]) or not (abs(lower[j]) < math.inf and abs(upper[j]) < math.inf):
+            return False
+        m = 1e-3 * (upper[j] - lower[j]) + 1e-9 * (abs(lower[j]) + abs(upper[j]))
+        lower[j] -= m
+        upper[j] += m
+    return True
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def vp_rebuild(V, inc, meta, A, b, alive, vmax, Af, bf, alivef, lower, upper, Vb, incb, s, idx, zw, work):
+    r"""The polytope :math:`\{x : a_f^\top x \le b_f,\ f \text{ alive in } (Af, bf)\}` by double description from a box.
+
+    ``V, inc, meta, A, b, alive, vmax`` (all-zero arrays of the estimator's
+    capacity) receive the box ``lower <= x <= upper`` (which must contain the
+    polytope, e.g. from :func:`vp_shifted_box`), then each facet is applied by
+    :func:`cut` (facets it makes redundant, the box's faces first, are freed
+    and their slots reused). Returns :data:`UPDATED`; or :data:`REPAIR` when
+    a cut failed or a face of the box is still a facet at the end (the box did
+    not contain the polytope); or a FULL code. The other arrays are not
+    touched.
+    """
+    n = V.shape[1]
+    nw = inc.shape[1]
+    nv = 1 << n
+    if V.shape[0] < nv or A.shape[0] < 2 * n:
+        return FULL_VERTICES
+    for i in range(nv):
+        for w in range(nw):
+            inc[i, w] = _ZERO
+        for j in range(n):
+            if (i >> j) & 1:
+                V[i, j] = upper[j]
+                f = j
+            else:
+                V[i, j] = lower[j]
+                f = n + j
+            inc[i, f >> 6] |= _bit(f)
+    for f in range(A.shape[0]):
+        alive[f] = 0
+        b[f] = 0.0
+        for j in range(n):
+            A[f, j] = 0.0
+    for j in range(n):
+        A[j, j] = 1.0
+        b[j] = upper[j]
+        A[n + j, j] = -1.0
+        b[n + j] = -lower[j]
+        alive[j] = 1
+        alive[n + j] = 1
+    scale_x = 0.0
+    for j in range(n):
+        scale_x = max(scale_x, abs(lower[j]), abs(upper[j]))
+    for f in range(Af.shape[0]):
+        if not alivef[f]:
+            continue
+        mag = abs(bf[f])
+        for j in range(n):
+            mag += abs(Af[f, j]) * scale_x
+        tol = _VERTEX_RTOL * mag
+        code, k = cut(V, inc, nv, A, b, alive, Af[f], bf[f], tol, Vb, incb, s, idx, zw, work)
+        if code == UPDATED:
+            nv = k
+        elif code == FULL_VERTICES or code == FULL_FACETS:
+            return code
+        elif code != NO_INFORMATION:
+            return REPAIR
+    # a face of the box still a facet (slots are reused: recognise it by its row)
+    for f in range(A.shape[0]):
+        if not alive[f]:
+            continue
+        for j in range(n):
+            if (A[f, j] == 1.0 and b[f] == upper[j]) or (A[f, j] == -1.0 and b[f] == -lower[j]):
+                box_row = True
+                for q in range(n):
+                    if q != j and A[f, q] != 0.0:
+                        box_row = False
+                if box_row:
+                    return REPAIR
+    meta[0] = nv
+    _vmax(V, nv, vmax)
+    return UPDATED
+
+
+__all__ += ["vp_shifted_box", "vp_rebuild"]

@@ -243,6 +243,9 @@ SMALL_LP_DEGENERATE_RTOL = 1e-9
 #: Small LP solver: iteration cap, this times ``rows + variables``.
 SMALL_LP_MAX_ITER_FACTOR = 20
 
+__all__ += ["SMALL_LP_PRIMAL_RTOL", "SMALL_LP_DUAL_RTOL", "SMALL_LP_GAP_RTOL", "SMALL_LP_UNIQUE_RTOL",
+            "SMALL_LP_ZERO_RTOL", "SMALL_LP_DEGENERATE_RTOL", "SMALL_LP_MAX_ITER_FACTOR"]
+
 #: Unfalsified control with ``auto_reset``: when a strip empties the set and the
 #: estimator restarts from its prior (a load jump found from the data alone), the
 #: restarted set takes the offending sample and then re-applies up to this many
@@ -260,3 +263,10 @@ __all__ += ["AUTO_RESET_REPLAY_SAMPLES"]
 PAYLOAD_DRIFT_MARGIN = 1.5
 
 __all__ += ["PAYLOAD_DRIFT_MARGIN"]
+
+#: Drift steps (``predict`` of the parallelotope, the polytopes and the validated
+#: estimator): a step that would take a bound of the set beyond this magnitude is
+#: refused (``ValueError``, state unchanged). The vertex, extent and LP computations
+#: on the grown set need headroom below the float64 maximum (about 1.8e308).
+DRIFT_MAX_BOUND = 1e300
+__all__ += ["DRIFT_MAX_BOUND"]
