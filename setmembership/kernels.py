@@ -73,7 +73,11 @@ __all__ = [
     "ud_update_rows",
     "ud_rank_one_add",
     "ud_predict_box",
+    "minkowski_min_volume_weight",
+    "ud_relative_singular_values",
+    "ud_predict_ellipsoid",
     "ud_update_rows_drift",
+    "ud_update_rows_drift_ellipsoid",
     "ellipsoid_update",
     "ellipsoid_update_rows",
     "strip_contains",
@@ -969,6 +973,264 @@ def ud_predict_box(ud, delta, method, inflation, work):
     return UPDATED
 
 
+# ---------------------------------------------------------------------------
+# Drift: the ellipsoid's outer bound of its Minkowski sum with an ellipsoid.
+
+_JACOBI_SWEEPS = 60
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def minkowski_min_volume_weight(sigma):
+    r"""Weight :math:`p` of the minimal-volume outer ellipsoid of :math:`E(c, Q) \oplus E(0, W)`.
+
+    In the family :math:`Q(p) = (1 + 1/p)Q + (1 + p)W`, :math:`p > 0`, the
+    volume is minimal at the unique positive root of
+
+    .. math:: \sum_i \frac{1}{p + \nu_i} = \frac{n}{p(p+1)},
+
+    with :math:`\nu_i = \sigma_i^2` the eigenvalues of :math:`W^{-1}Q` (the
+    size of :math:`Q` relative to :math:`W`). The left side times
+    :math:`p(p+1)`, :math:`h(p) = \sum_i p(p+1)/(p+\nu_i)`, increases strictly
+    with :math:`p` and is decreasing in every :math:`\nu_i`; with all
+    :math:`\nu_i = \nu` the root is :math:`\sqrt\nu`, so the root lies in
+    :math:`[\sigma_{\min}, \sigma_{\max}]`. It is found by bisection on
+    :math:`\log p` in that bracket, to a relative :math:`4u`, with every
+    term evaluated as :math:`(p/\sigma_i)((p+1)/\sigma_i)/(1 + (p/\sigma_i)/\sigma_i)`
+    so that no :math:`\nu_i` is formed (no overflow for :math:`\sigma_i` up to
+    the float64 limit).
+
+    Parameters
+    ----------
+    sigma : float64 array (n,)
+        :math:`\sigma_i = \sqrt{\nu_i} > 0`, finite.
+
+    Returns
+    -------
+    float
+        The weight :math:`p`, or ``nan`` when a :math:`\sigma_i` is not
+        positive and finite.
+    """
+    n = sigma.shape[0]
+    lo = math.inf
+    hi = 0.0
+    for i in range(n):
+        s = sigma[i]
+        if not (s > 0.0 and s < math.inf):
+            return math.nan
+        lo = min(lo, s)
+        hi = max(hi, s)
+    if not hi > lo:
+        return lo
+    for _ in range(200):
+        mid = lo * math.sqrt(hi / lo)  # geometric midpoint, without forming lo * hi
+        if not (mid > lo and mid < hi):
+            break
+        h = 0.0
+        for i in range(n):
+            s = sigma[i]
+            r = mid / s
+            h += r * ((mid + 1.0) / s) / (1.0 + r / s)
+        if h < n:
+            lo = mid
+        else:
+            hi = mid
+        if hi <= lo * (1.0 + 4.0 * _UNIT_ROUNDOFF):
+            break
+    return lo * math.sqrt(hi / lo)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def ud_relative_singular_values(ud, w_ud, sigma, work):
+    r"""Square roots :math:`\sigma_i` of the eigenvalues of :math:`W^{-1}Q`, from the two factors.
+
+    With :math:`Q = U D U^T` and :math:`W = U_W D_W U_W^T`, the matrix
+    :math:`B = D_W^{-1/2} U_W^{-1} U D^{1/2}` has :math:`B B^T =
+    D_W^{-1/2}U_W^{-1} Q U_W^{-T} D_W^{-1/2}`, similar to :math:`W^{-1}Q`; its
+    singular values are the :math:`\sigma_i`. :math:`B` is formed by back
+    substitution (:math:`O(n^3)`) and its singular values are found by
+    one-sided (Hestenes) Jacobi rotations on its columns, after scaling it by
+    its largest entry (no overflow); :math:`O(n^3)` per sweep, a few sweeps.
+
+    Parameters
+    ----------
+    ud, w_ud : float64 arrays (n, n)
+        The factors of :math:`Q` and :math:`W` (read only).
+    sigma : float64 array (n,)
+        Receives the :math:`\sigma_i` (unordered).
+    work : float64 array
+        Scratch of at least ``n * n`` entries (must not alias the factors).
+
+    Returns
+    -------
+    bool
+        False when a pivot of ``w_ud`` is not positive and finite, or
+        :math:`B` is not finite (then ``sigma`` is unspecified).
+    """
+    n = ud.shape[0]
+    # B, row major in work[0:n*n]: X = U_W^{-1} U (unit upper triangular), then scaled
+    for j in range(n):
+        for i in range(n - 1, -1, -1):
+            if i > j:
+                x = 0.0
+            elif i == j:
+                x = 1.0
+            else:
+                x = ud[i, j]
+                for k in range(i + 1, j + 1):
+                    x -= w_ud[i, k] * work[k * n + j]
+            work[i * n + j] = x
+    big = 0.0
+    for i in range(n):
+        dw = w_ud[i, i]
+        if not (dw > 0.0 and dw < math.inf):
+            return False
+        ri = 1.0 / math.sqrt(dw)
+        for j in range(i, n):
+            v = work[i * n + j] * math.sqrt(ud[j, j]) * ri
+            work[i * n + j] = v
+            big = max(big, abs(v))
+    if not (big > 0.0 and big < math.inf):
+        return False
+    inv_big = 1.0 / big
+    for i in range(n * n):
+        work[i] *= inv_big
+    # one-sided Jacobi: rotate pairs of columns until they are orthogonal
+    for _ in range(_JACOBI_SWEEPS):
+        rotated = False
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                alpha = 0.0
+                beta = 0.0
+                gamma = 0.0
+                for i in range(n):
+                    bp = work[i * n + p]
+                    bq = work[i * n + q]
+                    alpha += bp * bp
+                    beta += bq * bq
+                    gamma += bp * bq
+                if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(alpha * beta):
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                if abs(zeta) > 1e150:
+                    t = 0.5 / zeta
+                else:
+                    t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                s = c * t
+                for i in range(n):
+                    bp = work[i * n + p]
+                    bq = work[i * n + q]
+                    work[i * n + p] = c * bp - s * bq
+                    work[i * n + q] = s * bp + c * bq
+        if not rotated:
+            break
+    for j in range(n):
+        s2 = 0.0
+        for i in range(n):
+            s2 += work[i * n + j] * work[i * n + j]
+        sigma[j] = math.sqrt(s2) * big
+    return True
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def ud_predict_ellipsoid(ud, w_ud, method, inflation, work):
+    r"""Replace the ellipsoid :math:`E(c, Q)` by an outer bound of :math:`E \oplus \{d : d^T W^{-1} d \le 1\}`.
+
+    The drift step of a time-varying parameter with an ellipsoidal bound on
+    its change, :math:`\theta_{k+1} - \theta_k \in E(0, W)`. The support
+    function of the sum is :math:`h(u) = \sqrt{u^TQu} + \sqrt{u^TWu}`, and
+    :math:`(a + b)^2 \le (1 + 1/p)a^2 + (1 + p)b^2` for every :math:`p > 0`
+    (Cauchy-Schwarz, equality at :math:`b/a = 1/p`) shows that
+
+    .. math:: Q(p) = (1 + 1/p)\,Q + (1 + p)\,W
+
+    contains the sum for every :math:`p > 0`, and touches it along the
+    directions where :math:`\sqrt{u^TWu}/\sqrt{u^TQu} = 1/p` (Kurzhanski and
+    Valyi, 1997; Maksarov and Norton, 1996). The weight:
+
+    * :data:`MIN_TRACE`: :math:`p = \sqrt{\operatorname{tr}Q/\operatorname{tr}W}`,
+      the minimiser of :math:`\operatorname{tr}Q(p) = (1+1/p)\operatorname{tr}Q + (1+p)\operatorname{tr}W`;
+    * :data:`MIN_VOLUME` and :data:`DASGUPTA_HUANG`: the minimiser of
+      :math:`\log\det Q(p) = \log\det Q + n\log(1+p) - n\log p + \sum_i\log(1 + p/\nu_i)`,
+      the root of :math:`\sum_i 1/(p + \nu_i) = n/(p(p+1))` with :math:`\nu_i`
+      the eigenvalues of :math:`W^{-1}Q` (:func:`minkowski_min_volume_weight`,
+      :func:`ud_relative_singular_values`). This costs :math:`O(n^3)` per call
+      (the eigenvalues), against :math:`O(n^2)` for the other steps.
+
+    On the factor: the pivots of :math:`Q` are multiplied by :math:`1 + 1/p`,
+    then each column :math:`u_k` of :math:`W`'s factor (:math:`W = \sum_k d_{W,k} u_k u_k^T`)
+    is added by an Agee-Turner rank-one update (:func:`ud_rank_one_add`) with
+    weight :math:`(1 + p)d_{W,k}`: the factor stays valid. The pivots are then
+    multiplied by ``1 + inflation``. In one dimension the result is the exact
+    interval, :math:`(\sqrt Q + \sqrt W)^2`.
+
+    Parameters
+    ----------
+    ud : float64 array (n, n)
+        The factor of :math:`Q`, updated in place (the centre does not move).
+    w_ud : float64 array (n, n)
+        The factor of :math:`W` (from :func:`ud_from_shape`; read only).
+    method : int
+        Method code (see above).
+    inflation : float
+        Relative safety inflation of the new shape.
+    work : float64 array
+        Scratch of :func:`workspace_size` ``(n)`` entries (must not alias ``ud``).
+
+    Returns
+    -------
+    int
+        :data:`UPDATED`; :data:`INVALID_INPUT` (a pivot of ``w_ud`` that is not
+        positive and finite); :data:`UNRESOLVED` (a pivot would overflow, or
+        the weight cannot be formed). The factor is unchanged unless
+        :data:`UPDATED`.
+    """
+    n = ud.shape[0]
+    for k in range(n):
+        dw = w_ud[k, k]
+        if not (dw > 0.0 and dw < math.inf):
+            return INVALID_INPUT
+    sigma = work[n:2 * n]
+    if method == MIN_TRACE:
+        tq = ud_trace(ud)
+        tw = ud_trace(w_ud)
+        p = math.sqrt(tq) / math.sqrt(tw)
+    else:
+        boff = 4 * n + n * n + 1  # n * n entries, free during a drift step (see workspace)
+        if not ud_relative_singular_values(ud, w_ud, sigma, work[boff:boff + n * n]):
+            return UNRESOLVED
+        p = minkowski_min_volume_weight(sigma)
+    if not (p > 0.0 and p < math.inf):
+        return UNRESOLVED
+    # the factor is saved first: if a pivot overflows it is restored (UNRESOLVED)
+    off = 4 * n + 2 * n * n + 1
+    for i in range(n):
+        for j in range(n):
+            work[off + i * n + j] = ud[i, j]
+    e = work[0:n]
+    scratch = work[2 * n:3 * n]
+    grow = 1.0 + 1.0 / p
+    for j in range(n):
+        ud[j, j] *= grow
+    wgt = 1.0 + p
+    for k in range(n):
+        for i in range(n):
+            e[i] = w_ud[i, k] if i < k else (1.0 if i == k else 0.0)
+        ud_rank_one_add(ud, wgt * w_ud[k, k], e, scratch)
+    ok = True
+    for j in range(n):
+        ud[j, j] *= 1.0 + inflation
+        if not (ud[j, j] < math.inf):
+            ok = False
+    if not ok:
+        for i in range(n):
+            for j in range(n):
+                ud[i, j] = work[off + i * n + j]
+        return UNRESOLVED
+    return UPDATED
+
+
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def ud_update_rows_drift(center, ud, aux, Phi, y, bounds, delta, rows_per_sample, phase, method, tighten,
                          inflation, stop_on_inconsistent, rollback, statuses, work):
@@ -995,20 +1257,60 @@ def ud_update_rows_drift(center, ud, aux, Phi, y, bounds, delta, rows_per_sample
     work : float64 array
         Scratch of :func:`workspace_size` ``(n)`` entries.
     """
+    return _rows_drift(center, ud, aux, Phi, y, bounds, delta, ud, False, rows_per_sample, phase, method, tighten,
+                       inflation, stop_on_inconsistent, rollback, statuses, work)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def ud_update_rows_drift_ellipsoid(center, ud, aux, Phi, y, bounds, w_ud, rows_per_sample, phase, method, tighten,
+                                   inflation, stop_on_inconsistent, rollback, statuses, work):
+    """:func:`ud_update_rows_drift` with an ellipsoidal drift bound :math:`\\{d : d^T W^{-1} d \\le 1\\}`.
+
+    Before each sample :func:`ud_predict_ellipsoid` grows the ellipsoid by the drift
+    ellipsoid, given by its factor ``w_ud`` (:func:`ud_from_shape` of :math:`W`). The
+    other arguments and the return value are those of :func:`ud_update_rows_drift`;
+    a pivot of ``w_ud`` that is not positive and finite gives :data:`INVALID_INPUT`
+    in ``statuses[0]`` (return 0) with nothing applied.
+
+    Parameters
+    ----------
+    center, ud, aux, Phi, y, bounds, rows_per_sample, phase, method, tighten, inflation
+        As in :func:`ud_update_rows_drift`.
+    stop_on_inconsistent, rollback, statuses, work
+        As in :func:`ud_update_rows_drift`.
+    w_ud : float64 array (n, n)
+        The factor of the drift ellipsoid's shape :math:`W` (read only).
+    """
+    return _rows_drift(center, ud, aux, Phi, y, bounds, center, w_ud, True, rows_per_sample, phase, method, tighten,
+                       inflation, stop_on_inconsistent, rollback, statuses, work)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _rows_drift(center, ud, aux, Phi, y, bounds, delta, w_ud, ellipsoidal, rows_per_sample, phase, method, tighten,
+                inflation, stop_on_inconsistent, rollback, statuses, work):
+    # the loop of ud_update_rows_drift (a box ``delta``) and ud_update_rows_drift_ellipsoid (``w_ud``)
     n = center.shape[0]
     m = Phi.shape[0]
     bad = _check_rows(Phi, y, bounds, statuses)
     if bad >= 0:
         return bad
     for j in range(n):
-        if not (delta[j] >= 0.0 and delta[j] < math.inf):
-            statuses[0] = INVALID_INPUT
+        if ellipsoidal:
+            ok = w_ud[j, j] > 0.0 and w_ud[j, j] < math.inf
+        else:
+            ok = delta[j] >= 0.0 and delta[j] < math.inf
+        if not ok:
+            if m > 0:
+                statuses[0] = INVALID_INPUT
             return 0
     _save_state(center, ud, aux, work)  # always: a drift step that fails restores it
     for i in range(m):
         st = UPDATED
         if (i + phase) % rows_per_sample == 0:
-            st = ud_predict_box(ud, delta, method, inflation, work)
+            if ellipsoidal:
+                st = ud_predict_ellipsoid(ud, w_ud, method, inflation, work)
+            else:
+                st = ud_predict_box(ud, delta, method, inflation, work)
         if st == UNRESOLVED:
             stop = True  # the grown set does not fit float64: nothing of this call is kept
         else:
@@ -1169,3 +1471,23 @@ def _packed_predict(state, delta, n, method, inflation):
         return _BAD_SHAPE
     center, ud, aux, counts, work = _unpack(state, n)
     return ud_predict_box(ud, delta, method, inflation, work)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _packed_update_rows_drift_ellipsoid(state, Phi, y, bounds, statuses, w_ud, rows_per_sample, phase, n, method,
+                                        tighten, inflation, stop_on_inconsistent, rollback):
+    if not _rows_fit(Phi, y, bounds, statuses, n) or w_ud.shape[0] != n or w_ud.shape[1] != n:
+        return _BAD_SHAPE
+    center, ud, aux, counts, work = _unpack(state, n)
+    stop = ud_update_rows_drift_ellipsoid(center, ud, aux, Phi, y, bounds, w_ud, rows_per_sample, phase, method,
+                                          tighten, inflation, stop_on_inconsistent, rollback, statuses, work)
+    _count_kept(counts, statuses, stop, stop >= 0 and (rollback or statuses[stop] == UNRESOLVED))
+    return stop
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _packed_predict_ellipsoid(state, w_ud, n, method, inflation):
+    if w_ud.shape[0] != n or w_ud.shape[1] != n:
+        return _BAD_SHAPE
+    center, ud, aux, counts, work = _unpack(state, n)
+    return ud_predict_ellipsoid(ud, w_ud, method, inflation, work)

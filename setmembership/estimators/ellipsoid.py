@@ -4,7 +4,7 @@ import numba
 import numpy as np
 
 from .. import config, kernels
-from .._validation import (as_drift, as_float_array, as_real_scalar, as_regressors, as_spd_matrix, as_vector,
+from .._validation import (as_drift_set, as_float_array, as_real_scalar, as_regressors, as_spd_matrix, as_vector,
                            one_bound, raise_invalid_row)
 from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
 from .base import prior_ball
@@ -36,10 +36,16 @@ _ROWS_SIG = (_A1, _ANY2, _ANY1, _ANY1, numba.types.int8[::1], _I64, _I64, numba.
 _DRIFT_ROWS_SIG = (_A1, _ANY2, _ANY1, _ANY1, numba.types.int8[::1], _A1, _I64, _I64, _I64, _I64,
                    numba.types.boolean, numba.types.float64, numba.types.boolean, numba.types.boolean)
 _PREDICT_SIG = (_A1, _A1, _I64, _I64, numba.types.float64)
+_A2 = numba.types.float64[:, ::1]
+_DRIFT_ELL_ROWS_SIG = (_A1, _ANY2, _ANY1, _ANY1, numba.types.int8[::1], _A2, _I64, _I64, _I64, _I64,
+                       numba.types.boolean, numba.types.float64, numba.types.boolean, numba.types.boolean)
+_PREDICT_ELL_SIG = (_A1, _A2, _I64, _I64, numba.types.float64)
 _update_entry = None
 _rows_entry = None
 _drift_rows_entry = None
 _predict_entry = None
+_drift_ell_rows_entry = None
+_predict_ell_entry = None
 
 
 def _entry_point(kernel, sig):
@@ -67,6 +73,13 @@ def _bind_drift():
     _drift_rows_entry = _entry_point(kernels._packed_update_rows_drift, _DRIFT_ROWS_SIG)
     _predict_entry = _entry_point(kernels._packed_predict, _PREDICT_SIG)
     return _drift_rows_entry
+
+
+def _bind_drift_ellipsoid():
+    global _drift_ell_rows_entry, _predict_ell_entry
+    _drift_ell_rows_entry = _entry_point(kernels._packed_update_rows_drift_ellipsoid, _DRIFT_ELL_ROWS_SIG)
+    _predict_ell_entry = _entry_point(kernels._packed_predict_ellipsoid, _PREDICT_ELL_SIG)
+    return _drift_ell_rows_entry
 
 
 def _check_policy(on_inconsistent):
@@ -152,10 +165,13 @@ class EllipsoidEstimator:
     inflation : float
         Relative safety inflation of every updated shape (guards the
         containment guarantee against rounding).
-    drift : float or array_like, shape (n,), optional
+    drift : float, array_like (n,), Box or Ellipsoid, optional
         For a time-varying parameter: a bound on its change per sample,
-        :math:`\theta_{k+1} - \theta_k \in [-\delta, \delta]`. Each sample is
-        then preceded by the drift step :meth:`predict`, and the estimator
+        :math:`\theta_{k+1} - \theta_k \in [-\delta, \delta]` (half-widths
+        :math:`\delta`, or a :class:`~setmembership.sets.Box` symmetric about
+        0), or :math:`\theta_{k+1} - \theta_k \in \{d : d^T W^{-1} d \le 1\}`
+        (an :class:`~setmembership.sets.Ellipsoid` centred at 0). Each sample
+        is then preceded by the drift step :meth:`predict`, and the estimator
         tracks the parameter instead of assuming it constant.
 
     Attributes
@@ -247,16 +263,41 @@ class EllipsoidEstimator:
 
     @property
     def drift(self):
-        """Drift bound per sample, ``theta_{k+1} - theta_k`` in ``[-drift, drift]`` (a copy), or ``None``.
+        """Drift bound per sample, or ``None``.
 
-        When set, every sample (:meth:`update` call, or ``rows_per_sample`` rows of
-        :meth:`update_batch`) is preceded by :meth:`predict` with it.
+        The half-widths ``delta`` (an ndarray copy) of a box bound,
+        ``theta_{k+1} - theta_k`` in ``[-delta, delta]``; or, for an
+        ellipsoidal bound, the :class:`~setmembership.sets.Ellipsoid` centred at
+        0. When set, every sample (:meth:`update` call, or ``rows_per_sample``
+        rows of :meth:`update_batch`) is preceded by :meth:`predict` with it.
         """
-        return None if self._drift is None else self._drift.copy()
+        if self._drift is None:
+            return None
+        if self._drift_ell:
+            from ..sets import Ellipsoid
+
+            return Ellipsoid(np.zeros(self._n), self._drift_W)
+        return self._drift.copy()
 
     @drift.setter
     def drift(self, value):
-        self._drift = None if value is None else as_drift(value, self._n, "drift")
+        if value is None:
+            self._drift, self._drift_ell, self._drift_W = None, False, None
+            return
+        kind, arg, W = self._drift_argument(value)
+        self._drift, self._drift_ell, self._drift_W = arg, kind, W
+
+    def _drift_argument(self, value):
+        """``(ellipsoidal, kernel argument, W)`` of a drift bound: the box's half-widths, or W's factor."""
+        ds = as_drift_set(value, self._n, "drift")
+        if ds.kind == "box":
+            return False, ds.delta, None
+        W = ds.W
+        w_ud = np.zeros_like(W)
+        if kernels.ud_from_shape(np.ascontiguousarray(W), w_ud) != kernels.UPDATED:
+            raise ValueError("drift: the drift ellipsoid's shape is not numerically positive definite "
+                             "(a U-D pivot is not positive)")
+        return True, w_ud, W.copy()
 
     @staticmethod
     def _prior_set(prior):
@@ -338,41 +379,63 @@ class EllipsoidEstimator:
         return {s: int(self._counts[int(s)]) for s in Status}
 
     def predict(self, drift=None):
-        r"""Drift step: replace the ellipsoid by an outer bound of its sum with the box ``[-drift, drift]``.
+        r"""Drift step: replace the ellipsoid by an outer bound of its sum with the drift set.
 
-        For a parameter that may move by up to ``drift`` (per entry) before the
-        next sample. The centre stays; the shape grows, to the min-trace outer
-        bound of the sum for ``method="min-trace"``,
-        :math:`P_+ = (\sqrt{\operatorname{tr}P} + \sum_i\delta_i)(P/\sqrt{\operatorname{tr}P} + \operatorname{diag}\delta)`,
-        and otherwise segment by segment with the min-volume weight
-        (:func:`setmembership.kernels.ud_predict_box`). The factor stays valid.
+        For a parameter that may move before the next sample. The centre stays;
+        the shape grows.
+
+        * A box ``[-drift, drift]`` (half-widths :math:`\delta_i`): for
+          ``method="min-trace"`` the min-trace outer bound of the sum,
+          :math:`P_+ = (\sqrt{\operatorname{tr}P} + \sum_i\delta_i)(P/\sqrt{\operatorname{tr}P} + \operatorname{diag}\delta)`;
+          otherwise segment by segment with the min-volume weight
+          (:func:`setmembership.kernels.ud_predict_box`). O(n^2) per segment.
+        * An ellipsoid :math:`\{d : d^T W^{-1} d \le 1\}`:
+          :math:`P_+ = (1 + 1/p)P + (1 + p)W` with
+          :math:`p = \sqrt{\operatorname{tr}P/\operatorname{tr}W}` for
+          ``method="min-trace"`` (the min-trace member), otherwise the
+          min-volume :math:`p`, the positive root of
+          :math:`\sum_i 1/(p + \nu_i) = n/(p(p+1))` with :math:`\nu_i` the
+          eigenvalues of :math:`W^{-1}P`
+          (:func:`setmembership.kernels.ud_predict_ellipsoid`). The eigenvalues
+          make the min-volume step O(n^3) (a few microseconds for n = 4).
+
+        The factor stays valid.
 
         Parameters
         ----------
-        drift : float or array_like, shape (n,), optional
-            Half-widths of the drift box (``>= 0``). Default: the estimator's
-            :attr:`drift` option.
+        drift : float, array_like (n,), Box or Ellipsoid, optional
+            Half-widths of the drift box (``>= 0``), a
+            :class:`~setmembership.sets.Box` symmetric about 0, or an
+            :class:`~setmembership.sets.Ellipsoid` centred at 0. Default: the
+            estimator's :attr:`drift` option.
 
         Returns
         -------
         Status
-            ``UPDATED``, or ``NO_INFORMATION`` for a zero drift.
+            ``UPDATED``, or ``NO_INFORMATION`` for a zero (box) drift.
 
         Raises
         ------
         ValueError
-            A negative or non-finite drift, or none given and none set; a grown
-            shape that overflows float64. The state is then unchanged.
+            A negative or non-finite drift, a wrong dimension, a box not
+            symmetric about 0 or an ellipsoid not centred at 0, or none given
+            and none set; a grown shape that overflows float64. The state is
+            then unchanged.
         """
         if drift is None:
             if self._drift is None:
                 raise ValueError("drift must be given (the estimator has no drift option set)")
-            delta = self._drift
+            ellipsoidal, arg = self._drift_ell, self._drift
         else:
-            delta = as_drift(drift, self._n, "drift")
-        if _predict_entry is None:
-            _bind_drift()
-        code = _predict_entry(self._state, delta, self._n, self._code, self._inflation)
+            ellipsoidal, arg, _ = self._drift_argument(drift)
+        if ellipsoidal:
+            if _predict_ell_entry is None:
+                _bind_drift_ellipsoid()
+            code = _predict_ell_entry(self._state, arg, self._n, self._code, self._inflation)
+        else:
+            if _predict_entry is None:
+                _bind_drift()
+            code = _predict_entry(self._state, arg, self._n, self._code, self._inflation)
         if code == kernels.UNRESOLVED:
             raise ValueError("drift: the grown ellipsoid does not fit float64 (state unchanged)")
         return _STATUS[code]
@@ -407,6 +470,7 @@ class EllipsoidEstimator:
         new._state[:] = self._state
         new._prior = self._prior.copy()
         new._drift = None if self._drift is None else self._drift.copy()
+        new._drift_W = None if self._drift_W is None else self._drift_W.copy()
         return new
 
     def __getstate__(self):
@@ -660,7 +724,10 @@ class EllipsoidEstimator:
         return self._drift_rows(Phi, y, b, max(1, Phi.shape[0]), "phi", "bound")
 
     def _drift_rows(self, Phi, y, b, rps, phi_name, bound_name, single=False):
-        entry = _drift_rows_entry or _bind_drift()
+        if self._drift_ell:
+            entry = _drift_ell_rows_entry or _bind_drift_ellipsoid()
+        else:
+            entry = _drift_rows_entry or _bind_drift()
         statuses = _empty(Phi.shape[0], _I8)
         stop_incons, rollback = self._rows_args[4], self._rows_args[5]
         stop = entry(self._state, Phi, y, b, statuses, self._drift, rps, 0, *self._one_args, stop_incons, rollback)
