@@ -58,7 +58,9 @@ from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_complet
 import numpy as np
 
 __all__ = ["PLANTS", "DEFAULT_NOISE", "UNITS", "OUTPUT_FILES", "OutputDirError", "OutputDirectory", "SerialExecutor",
-           "warm_up", "run_trial", "compare", "write_outputs"]
+           "warm_up", "run_trial", "compare", "write_outputs", "DRIFT_PLANTS", "DRIFT_MOTIONS", "DRIFT_DEFAULT_NOISE",
+           "DRIFT_ESTIMATORS", "DRIFT_UNITS", "drift_estimators", "drift_warm_up", "run_drift_trial", "compare_drift",
+           "render_drift_table"]
 
 #: Plants :func:`compare` knows.
 PLANTS = ("arx", "arm")
@@ -578,8 +580,361 @@ def write_outputs(result, out, figures=True):
         with open(os.path.join(tmp, "compare.json"), "w") as fh:
             json.dump(result, fh, indent=1, allow_nan=False)
         files = ["compare.json"]
-        if figures:
+        if figures and result.get("mode") != "drift":  # the figure is of the constant-parameter comparison
             from .plotting import compare_figure
 
             files.append(compare_figure(result, os.path.join(tmp, "compare.png")))
     return files
+
+
+# ---------------------------------------------------------------------------
+# A drifting parameter: every estimator with a drift step against the exact trajectory set
+
+#: Plants of the drift comparison: ``"regression"`` -- n = 4 Gaussian regressors
+#: (the setting of the published drift figures); ``"arm"`` -- the two-link arm's
+#: regressor at random states, two rows (joint torques) per sample.
+DRIFT_PLANTS = ("regression", "arm")
+
+#: How the parameter moves: ``"walk"`` -- a random walk, every step uniform in the
+#: drift box; ``"ramp"`` -- a straight line at the largest speed the bound allows
+#: (a corner of the box per step, the signs drawn once).
+DRIFT_MOTIONS = ("walk", "ramp")
+
+#: Default noise bound per plant of the drift comparison.
+DRIFT_DEFAULT_NOISE = {"regression": 0.1, "arm": 2.0}
+
+#: The estimators the drift comparison tries, in order: (name, class path, constructor keywords).
+#: Each takes part when its class has a ``predict`` method (the drift step); the
+#: others are listed as skipped, with the reason.
+DRIFT_ESTIMATORS = (
+    ("ellipsoid min-volume", "setmembership.estimators.ellipsoid.EllipsoidEstimator", {"method": "min-volume"}),
+    ("ellipsoid min-trace", "setmembership.estimators.ellipsoid.EllipsoidEstimator", {"method": "min-trace"}),
+    ("parallelotope", "setmembership.estimators.parallelotope.ParallelotopeEstimator", {}),
+    ("exact polytope", "setmembership.estimators.exact_polytope.ExactPolytopeEstimator", {}),
+    ("polytope", "setmembership.estimators.polytope.PolytopeEstimator", {}),
+    ("validated", "setmembership.estimators.validated.ValidatedEstimator", {}),
+)
+
+#: Units of the numbers of a drift comparison (its ``units`` entry).
+DRIFT_UNITS = {
+    "noise": "output units (regression) or N m (arm); a bound on |v|",
+    "drift": "parameter units per sample (arm: kg m^2); half-widths of the box bounding theta_{k+1} - theta_k",
+    "theta": "parameter units (arm: kg m^2), the parameter at each checkpoint",
+    "width_ratio": "ratio, estimator / exact trajectory set interval-hull width, per checkpoint and parameter",
+    "mean_width_ratio": "ratio, mean over trials, checkpoints and parameters of width_ratio",
+    "mean_width_ratio_last": "ratio, mean over trials and parameters of width_ratio at the last checkpoint",
+    "truth_inside": "fraction of (trial, checkpoint) pairs whose set contains the true parameter",
+    "outer_bound": "fraction of (trial, checkpoint) pairs whose interval hull contains the exact one",
+    "s_per_sample": "s per sample (wall clock, after the warm-up; drift step and update)",
+    "exact_lp_s": "s per interval hull of the exact trajectory set (2n LPs over the samples so far)",
+    "checkpoints": "samples",
+    "wall_time_s": "s (wall clock)",
+}
+
+
+def _drift_checkpoints(samples):
+    return sorted({max(2, int(round(samples * f))) for f in (0.25, 0.5, 0.75, 1.0)})
+
+
+def _drift_data(plant, rng, samples, noise, delta, motion):
+    """The parameter trajectory (samples x n), the rows, the prior box and the rows per sample."""
+    n = 4
+    steps = (rng.uniform(-1.0, 1.0, size=(samples - 1, n)) if motion == "walk"
+             else np.tile(rng.choice([-1.0, 1.0], size=n), (samples - 1, 1))) * delta
+    if plant == "regression":
+        theta0 = rng.uniform(-1.0, 1.0, n)
+    else:
+        from .plants.two_link import theta_from_physical
+
+        me = rng.uniform(1.0, 20.0)
+        theta0 = theta_from_physical(me=me, Ie=0.125 * me)
+    theta = np.empty((samples, n))
+    theta[0] = theta0
+    theta[1:] = theta0 + np.cumsum(steps, axis=0)
+    if plant == "regression":
+        Phi = rng.normal(size=(samples, n))
+        y = np.einsum("ij,ij->i", Phi, theta) + rng.uniform(-noise, noise, samples)
+        return theta, Phi, y, np.full(samples, float(noise)), -5.0 * np.ones(n), 5.0 * np.ones(n), 1
+    from .plants.two_link import TwoLinkArm
+
+    arm = TwoLinkArm()
+    q = rng.uniform(-math.pi, math.pi, size=(samples, 2))
+    qd = rng.uniform(-2.0, 2.0, size=(samples, 2))
+    qdd = rng.uniform(-5.0, 5.0, size=(samples, 2))
+    tau = np.array([arm.inverse_dynamics(theta[k], q[k], qd[k], qdd[k]) for k in range(samples)])
+    tau += rng.uniform(-noise, noise, size=tau.shape)
+    Phi, y = arm.record(q, qd, qdd, tau)
+    lower, upper = TwoLinkArm.physical_prior_box()
+    return theta, Phi, y, np.full(y.size, float(noise)), lower, upper, 2
+
+
+def _import(path):
+    import importlib
+
+    module, name = path.rsplit(".", 1)
+    return getattr(importlib.import_module(module), name)
+
+
+def drift_estimators(lower, upper):
+    """The estimators of :data:`DRIFT_ESTIMATORS` that have a drift step, started from the box.
+
+    Returns
+    -------
+    used : list of (str, estimator)
+        Name and a fresh estimator (``on_inconsistent="status"``) of each class
+        with a ``predict`` method.
+    skipped : dict
+        Name -> reason, for the others.
+    """
+    from .sets import Box
+
+    used, skipped = [], {}
+    for name, path, kwargs in DRIFT_ESTIMATORS:
+        try:
+            cls = _import(path)
+        except (ImportError, AttributeError) as exc:
+            skipped[name] = f"not available ({exc})"
+            continue
+        if not callable(getattr(cls, "predict", None)):
+            skipped[name] = "no drift step (the class has no predict method)"
+            continue
+        if hasattr(cls, "from_box"):
+            est = cls.from_box(lower, upper, on_inconsistent="status", **kwargs)
+        else:
+            est = cls(Box(lower, upper), on_inconsistent="status", **kwargs)
+        used.append((name, est))
+    return used, skipped
+
+
+def _drift_option(est):
+    """Whether ``est`` takes the drift as an option applied by ``update_batch(..., rows_per_sample=k)``."""
+    import inspect
+
+    prop = getattr(type(est), "drift", None)
+    if not (isinstance(prop, property) and prop.fset is not None):
+        return False
+    try:
+        return "rows_per_sample" in inspect.signature(est.update_batch).parameters
+    except (TypeError, ValueError):
+        return False
+
+
+def _feed(est, Phi, y, b, rps, delta, first, batch):
+    """Samples ``first..`` of the rows into ``est``, each after a drift step (none before sample 0)."""
+    if batch:
+        if first == 0:
+            est.update_batch(Phi[:rps], y[:rps], b[:rps])
+            Phi, y, b = Phi[rps:], y[rps:], b[rps:]
+            est.drift = delta
+        if Phi.shape[0]:
+            est.update_batch(Phi, y, b, rows_per_sample=rps)
+        return
+    for s in range(0, Phi.shape[0], rps):
+        if first + s // rps > 0:
+            est.predict(delta)
+        est.update_batch(Phi[s:s + rps], y[s:s + rps], b[s:s + rps])
+
+
+def drift_warm_up(plant):
+    """:func:`warm_up` for the drift comparison: one small untimed trial per process and plant."""
+    key = ("drift", plant)
+    if key in _WARM:
+        return 0.0
+    t0 = time.perf_counter()
+    _drift_trial(plant, 12, DRIFT_DEFAULT_NOISE[plant], 1e-3, "walk", 0, 1, _drift_checkpoints(12))
+    _WARM.add(key)
+    return time.perf_counter() - t0
+
+
+def run_drift_trial(plant, samples, noise, drift, motion, seed, trial, checkpoints):
+    """One trial of the drift comparison (module-level so that any executor can pickle it).
+
+    Parameters
+    ----------
+    plant : {"regression", "arm"}
+    samples : int
+    noise : float
+    drift : float or array_like (4,)
+        Half-widths of the drift box per sample.
+    motion : {"walk", "ramp"}
+    seed, trial : int
+        The trial's generator is ``numpy.random.default_rng([seed, trial])``.
+    checkpoints : sequence of int
+        Sample counts at which the sets are compared with the exact trajectory set.
+
+    Returns
+    -------
+    dict
+        ``theta`` (checkpoints x n), ``exact_width`` (checkpoints x n),
+        ``exact_lp_s``, ``methods`` (name -> ``width_ratio``, ``truth_inside``,
+        ``outer_bound`` per checkpoint, ``s_per_sample``), ``skipped``.
+    """
+    drift_warm_up(plant)
+    return _drift_trial(plant, samples, noise, drift, motion, seed, trial, checkpoints)
+
+
+def _drift_trial(plant, samples, noise, drift, motion, seed, trial, checkpoints):
+    from ._validation import as_drift
+    from .trajectory import trajectory_interval_hull
+
+    rng = np.random.default_rng([int(seed), int(trial)])
+    delta = as_drift(drift, 4, "drift")
+    theta, Phi, y, b, lower, upper, rps = _drift_data(plant, rng, int(samples), float(noise), delta, motion)
+    used, skipped = drift_estimators(lower, upper)
+    batch = {name: _drift_option(est) for name, est in used}
+    out = {name: {"width_ratio": [], "truth_inside": [], "outer_bound": [], "s_per_sample": 0.0}
+           for name, _ in used}
+    exact_w, th_cp, t_lp, fed = [], [], 0.0, 0
+    for cp in checkpoints:
+        rows = slice(fed * rps, cp * rps)
+        for name, est in used:
+            t0 = time.perf_counter()
+            _feed(est, Phi[rows], y[rows], b[rows], rps, delta, fed, batch[name])
+            out[name]["s_per_sample"] += time.perf_counter() - t0
+        fed = cp
+        t0 = time.perf_counter()
+        lo, hi = trajectory_interval_hull(Phi[:cp * rps], y[:cp * rps], b[:cp * rps], delta, lower, upper,
+                                          rows_per_sample=rps)
+        t_lp += time.perf_counter() - t0
+        width = np.maximum(hi - lo, 1e-300)
+        truth = theta[cp - 1]
+        exact_w.append(width.tolist())
+        th_cp.append(truth.tolist())
+        for name, est in used:
+            elo, ehi = est.interval_hull()
+            slack = 1e-9 * (1.0 + np.abs(lo) + np.abs(hi))
+            o = out[name]
+            o["width_ratio"].append(((ehi - elo) / width).tolist())
+            o["truth_inside"].append(bool(est.contains(truth)))
+            o["outer_bound"].append(bool((elo <= lo + slack).all() and (ehi >= hi - slack).all()))
+    for name in out:
+        out[name]["s_per_sample"] /= samples
+    return {"trial": int(trial), "theta": th_cp, "exact_width": exact_w, "exact_lp_s": t_lp / len(checkpoints),
+            "methods": out, "skipped": skipped, "batch": batch}
+
+
+def compare_drift(plant="regression", drift=0.005, motion="walk", trials=10, samples=300, noise=None, seed=0,
+                  executor=None, workers=None, progress=None):
+    r"""Every estimator with a drift step against the exact set of a drifting parameter.
+
+    In each trial a parameter moves inside the drift box,
+    :math:`\theta_{k+1} - \theta_k \in [-\delta, \delta]` (a random walk or a
+    ramp, :data:`DRIFT_MOTIONS`), the plant measures it with bounded noise, and
+    every estimator of :data:`DRIFT_ESTIMATORS` whose class has ``predict``
+    gets the same rows, a drift step before every sample after the first (the
+    prior box bounds :math:`\theta_1`). At a few checkpoints the interval hull
+    of each is compared with that of the exact set, the trajectory linear
+    program over all samples so far
+    (:func:`setmembership.trajectory.trajectory_interval_hull`, 2n LPs in
+    :math:`Nn` variables: keep ``samples`` moderate).
+
+    Parameters
+    ----------
+    plant : {"regression", "arm"}
+        See :data:`DRIFT_PLANTS`.
+    drift : float or array_like (4,)
+        Half-widths :math:`\delta` of the drift box per sample.
+    motion : {"walk", "ramp"}
+    trials, samples : int
+        Random trials; samples per trial (>= 2).
+    noise : float, optional
+        Noise bound (default :data:`DRIFT_DEFAULT_NOISE`).
+    seed : int
+        Trial ``i`` uses ``default_rng([seed, i])``.
+    executor, workers, progress
+        As in :func:`compare`.
+
+    Returns
+    -------
+    dict
+        ``mode`` ("drift"), ``units`` (:data:`DRIFT_UNITS`), ``plant``, ``motion``, ``drift``, ``trials``,
+        ``samples``, ``noise``, ``seed``, ``checkpoints``, ``summary`` (per estimator:
+        ``mean_width_ratio``, ``mean_width_ratio_last``, ``width_ratio_vs_samples`` (mean per
+        checkpoint), ``truth_inside``, ``outer_bound``, ``s_per_sample`` (median over trials),
+        ``drift_option``), ``skipped`` (estimator -> reason), ``exact_lp_s`` (median), ``per_trial``,
+        ``wall_time_s``.
+    """
+    from ._validation import as_drift
+
+    if plant not in DRIFT_PLANTS:
+        raise ValueError(f"plant must be one of {DRIFT_PLANTS} with a drift bound, got {plant!r}")
+    if motion not in DRIFT_MOTIONS:
+        raise ValueError(f"motion must be one of {DRIFT_MOTIONS}, got {motion!r}")
+    delta = as_drift(drift, 4, "drift")
+    if not delta.any():
+        raise ValueError("drift must be positive in some entry (a zero drift is the constant-parameter compare)")
+    trials, samples = int(trials), int(samples)
+    if trials < 1 or samples < 2:
+        raise ValueError("trials must be >= 1 and samples >= 2")
+    noise = DRIFT_DEFAULT_NOISE[plant] if noise is None else float(noise)
+    if not (noise > 0 and math.isfinite(noise)):
+        raise ValueError(f"noise must be a positive finite number, got {noise}")
+    if int(seed) != seed or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed}")
+    if workers is not None and (int(workers) != workers or workers < 1):
+        raise ValueError(f"workers must be a positive integer, got {workers}")
+    cps = _drift_checkpoints(samples)
+    t_start = time.perf_counter()
+    own = executor is None
+    if own:
+        drift_warm_up(plant)
+        executor = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+    results = [None] * trials
+    if progress is not None:
+        progress(0, trials, "trials")
+    try:
+        futs = {executor.submit(run_drift_trial, plant, samples, noise, delta, motion, seed, i, cps): i
+                for i in range(trials)}
+        for n_done, fut in enumerate(as_completed(futs), 1):
+            results[futs[fut]] = fut.result()
+            if progress is not None:
+                progress(n_done, trials, f"trial {futs[fut]}")
+    except BaseException:
+        if own:
+            procs = list((getattr(executor, "_processes", None) or {}).values())
+            executor.shutdown(wait=False, cancel_futures=True)
+            for proc in procs:
+                proc.terminate()
+        raise
+    if own:
+        executor.shutdown()
+    summary = {}
+    for name in results[0]["methods"]:
+        W = np.array([r["methods"][name]["width_ratio"] for r in results], dtype=float)  # trials x cps x n
+        inside = np.array([r["methods"][name]["truth_inside"] for r in results], dtype=bool)
+        outer = np.array([r["methods"][name]["outer_bound"] for r in results], dtype=bool)
+        summary[name] = {
+            "mean_width_ratio": float(W.mean()),
+            "mean_width_ratio_last": float(W[:, -1].mean()),
+            "width_ratio_vs_samples": W.mean(axis=(0, 2)).tolist(),
+            "truth_inside": float(inside.mean()),
+            "outer_bound": float(outer.mean()),
+            "s_per_sample": float(np.median([r["methods"][name]["s_per_sample"] for r in results])),
+            "drift_option": bool(results[0]["batch"][name]),
+        }
+    return {
+        "mode": "drift", "units": DRIFT_UNITS, "plant": plant, "motion": motion, "drift": delta.tolist(),
+        "trials": trials, "samples": samples, "noise": noise, "seed": int(seed), "checkpoints": cps,
+        "summary": summary, "skipped": results[0]["skipped"],
+        "exact_lp_s": float(np.median([r["exact_lp_s"] for r in results])),
+        "per_trial": results, "wall_time_s": time.perf_counter() - t_start,
+    }
+
+
+def render_drift_table(result):
+    """The printed table of a :func:`compare_drift` result (plain text, units in the header)."""
+    d = result["drift"]
+    dtxt = f"{d[0]:g}" if len(set(d)) == 1 else "[" + ", ".join(f"{v:g}" for v in d) + "]"
+    lines = [f"{result['plant']}: {result['trials']} trials x {result['samples']} samples, noise {result['noise']:g}, "
+             f"drift box {dtxt} per sample ({'random walk' if result['motion'] == 'walk' else 'ramp'}), "
+             f"checkpoints {', '.join(str(c) for c in result['checkpoints'])}",
+             f"  {'estimator':<22} {'width ratio':>11} {'at last':>8} {'truth inside':>12} {'outer bound':>11} "
+             f"{'us/sample':>10}",
+             f"  {'':<22} {'(mean, x)':>11} {'(x)':>8} {'(fraction)':>12} {'(fraction)':>11} {'(us)':>10}"]
+    for name, s in result["summary"].items():
+        lines.append(f"  {name:<22} {s['mean_width_ratio']:>11.3f} {s['mean_width_ratio_last']:>8.3f} "
+                     f"{s['truth_inside']:>12.3f} {s['outer_bound']:>11.3f} {1e6 * s['s_per_sample']:>10.1f}")
+    for name, why in result["skipped"].items():
+        lines.append(f"  skipped: {name} -- {why}")
+    lines.append(f"  exact trajectory set: {1e3 * result['exact_lp_s']:.1f} ms per interval hull (2n LPs)")
+    return "\n".join(lines)
