@@ -8,7 +8,10 @@ Sub-commands:
   (:func:`setmembership.paper.reproduce`);
 * ``setmembership compare --plant arx|arm [--trials N] [--samples N] [--noise X]
   [--out DIR] [--workers K]`` -- ellipsoid against exact polytope over random
-  trials (:func:`setmembership.compare.compare`);
+  trials (:func:`setmembership.compare.compare`); with ``--drift DELTA
+  [--motion walk|ramp] [--plant regression|arm]`` every estimator with a drift
+  step against the exact set of a drifting parameter
+  (:func:`setmembership.compare.compare_drift`);
 * ``setmembership robot [ur5|panda|...] [--out DIR] [--t-final S] [--lp-t-final S]``
   -- the paper's load-switching experiment on a robot arm from its URDF
   (needs the extra ``robots``; :func:`setmembership.robot.run_robot`).
@@ -228,6 +231,25 @@ def _noise(text):
     return v
 
 
+def _drift(text):
+    v = _noise(text)
+    if v > 1e100:
+        raise argparse.ArgumentTypeError(f"must be a drift per sample below 1e100, got {text}")
+    return v
+
+
+def _check_compare(parser, args):
+    """The combinations of compare's options that do not go together (reported before any work)."""
+    if args.drift is None:
+        if args.plant == "regression":
+            parser.error("compare: --plant regression goes with --drift (the drifting-parameter comparison)")
+        if args.motion is not None:
+            parser.error("compare: --motion goes with --drift")
+    elif args.plant == "arx":
+        parser.error("compare: --drift takes --plant regression or arm (an ARX model whose poles drift "
+                     "may become unstable)")
+
+
 def _out_dir(owned):
     def check(text):
         from .compare import OutputDirectory, OutputDirError
@@ -293,10 +315,20 @@ def build_parser():
                     "volume ratio, interval-hull width ratio per parameter, centre errors (ellipsoid centre, "
                     "LP inscribed-ball centre, interval-hull midpoint), containment of the truth, time per "
                     "sample (after an untimed warm-up in every process). Writes compare.json and compare.png.")
-    cmp_.add_argument("--plant", choices=("arx", "arm"), default="arx",
-                      help="arx: 4-parameter ARX model (2 poles, 2 zeros); arm: the two-link arm (default arx)")
-    cmp_.add_argument("--trials", type=_positive_int, default=20, help="random trials, >= 1 (default 20)")
-    cmp_.add_argument("--samples", type=_samples, default=200, help="samples per trial, >= 2 (default 200)")
+    cmp_.add_argument("--plant", choices=("arx", "arm", "regression"), default=None,
+                      help="arx: 4-parameter ARX model (2 poles, 2 zeros); arm: the two-link arm; regression: "
+                           "4 Gaussian regressors (with --drift only) (default arx, with --drift regression)")
+    cmp_.add_argument("--trials", type=_positive_int, default=None,
+                      help="random trials, >= 1 (default 20, with --drift 10)")
+    cmp_.add_argument("--samples", type=_samples, default=None,
+                      help="samples per trial, >= 2 (default 200, with --drift 300: the exact set is an LP over "
+                           "all samples)")
+    cmp_.add_argument("--drift", type=_drift, default=None, metavar="DELTA",
+                      help="a drifting parameter, |theta_{k+1} - theta_k| <= DELTA per entry and sample, > 0: "
+                           "compare every estimator with a drift step against the exact trajectory set")
+    cmp_.add_argument("--motion", choices=("walk", "ramp"), default=None,
+                      help="with --drift: a random walk inside the bound or a ramp at its largest speed "
+                           "(default walk)")
     cmp_.add_argument("--noise", type=_noise, default=None,
                       help="noise bound, > 0 (default: 0.1 for arx, 2.0 N m for arm)")
     cmp_.add_argument("--seed", type=_seed, default=0, help="seed of the trials, >= 0 (default 0)")
@@ -369,13 +401,34 @@ def _reproduce(args, bar, say):
     return 0
 
 
-def _compare(args, bar, say):
-    from .compare import SerialExecutor, compare, write_outputs
+def _compare_drift(args, bar, say):
+    from .compare import SerialExecutor, compare_drift, render_drift_table, write_outputs
 
     replacing = os.path.isdir(args.out)
     executor = SerialExecutor() if args.workers == 1 else None
     with _CompileNotice(say):
-        summary = compare(plant=args.plant, trials=args.trials, samples=args.samples, noise=args.noise,
+        result = compare_drift(plant=args.plant or "regression", drift=args.drift, motion=args.motion or "walk",
+                               trials=10 if args.trials is None else args.trials,
+                               samples=300 if args.samples is None else args.samples, noise=args.noise,
+                               seed=args.seed, executor=executor, workers=args.workers, progress=bar)
+    if bar is not None:
+        bar.close()
+    files = write_outputs(result, args.out, figures=False)
+    print(render_drift_table(result))
+    print(f"wrote {', '.join(files)} to {args.out}" + (" (replacing the previous run)" if replacing else ""))
+    return 0
+
+
+def _compare(args, bar, say):
+    from .compare import SerialExecutor, compare, write_outputs
+
+    if args.drift is not None:
+        return _compare_drift(args, bar, say)
+    replacing = os.path.isdir(args.out)
+    executor = SerialExecutor() if args.workers == 1 else None
+    with _CompileNotice(say):
+        summary = compare(plant=args.plant or "arx", trials=20 if args.trials is None else args.trials,
+                          samples=200 if args.samples is None else args.samples, noise=args.noise,
                           seed=args.seed, executor=executor, workers=args.workers, progress=bar)
     if bar is not None:
         bar.close()
@@ -419,7 +472,10 @@ def main(argv=None):
     """
     from .compare import OutputDirError
 
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command == "compare":
+        _check_compare(parser, args)
     label = args.command
     bar = None
     if not args.no_progress and label != "robot":
