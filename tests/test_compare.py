@@ -166,3 +166,90 @@ def test_output_through_a_symbolic_link_replaces_the_directory_it_names(tmp_path
     link.symlink_to(real)
     write_outputs(r, str(link), figures=False)
     assert link.is_symlink() and sorted(p.name for p in real.iterdir()) == ["compare.json"]
+
+
+# ---------------------------------------------------------------------------
+# A drifting parameter: compare_drift and ``compare --drift``
+
+
+@pytest.fixture(scope="module")
+def drift_walk():
+    from setmembership.compare import compare_drift
+
+    return compare_drift(plant="regression", drift=0.005, motion="walk", trials=2, samples=80, seed=3,
+                         executor=SerialExecutor())
+
+
+def test_compare_drift_every_estimator_with_a_drift_step_contains_the_exact_set(drift_walk):
+    from setmembership.compare import DRIFT_ESTIMATORS, _import
+
+    r = drift_walk
+    assert r["mode"] == "drift" and r["checkpoints"] == [20, 40, 60, 80]
+    for name, path, _ in DRIFT_ESTIMATORS:  # each estimator either takes part or is listed with the reason
+        has_predict = callable(getattr(_import(path), "predict", None))
+        assert (name in r["summary"]) == has_predict and (name in r["skipped"]) != has_predict
+    assert {"ellipsoid min-volume", "ellipsoid min-trace", "parallelotope"} <= set(r["summary"])
+    for name, s in r["summary"].items():
+        assert s["truth_inside"] == 1.0 and s["outer_bound"] == 1.0, name
+        assert s["mean_width_ratio"] >= 1.0 - TOL and s["mean_width_ratio_last"] >= 1.0 - TOL
+        assert s["s_per_sample"] > 0
+        assert len(s["width_ratio_vs_samples"]) == len(r["checkpoints"])
+        for key in ("mean_width_ratio", "mean_width_ratio_last", "truth_inside", "outer_bound", "s_per_sample"):
+            assert key in r["units"]
+    assert r["summary"]["ellipsoid min-volume"]["drift_option"]  # the compiled path (drift=, rows_per_sample)
+    W = np.array(r["per_trial"][0]["methods"]["ellipsoid min-volume"]["width_ratio"])
+    assert W.shape == (4, 4) and (W >= 1.0 - TOL).all()
+    # the ratios are against the trajectory LP of that trial: recompute one
+    from setmembership.compare import _drift_data
+    from setmembership.trajectory import trajectory_interval_hull
+
+    th, Phi, y, b, lo, hi, rps = _drift_data("regression", np.random.default_rng([3, 0]), 80, 0.1,
+                                             np.full(4, 0.005), "walk")
+    elo, ehi = trajectory_interval_hull(Phi[:40], y[:40], b[:40], 0.005, lo, hi)
+    np.testing.assert_allclose(r["per_trial"][0]["exact_width"][1], ehi - elo, rtol=1e-9)
+    assert r["per_trial"][0]["theta"][1] == th[39].tolist()
+
+
+def test_compare_drift_ramp_on_the_arm_and_the_outputs(tmp_path, drift_walk):
+    from setmembership.compare import compare_drift, render_drift_table
+
+    r = compare_drift(plant="arm", drift=[0.002, 0.002, 0.01, 0.01], motion="ramp", trials=1, samples=30,
+                      executor=SerialExecutor())
+    for name, s in r["summary"].items():
+        assert s["truth_inside"] == 1.0 and s["outer_bound"] == 1.0, name
+    th = np.array(r["per_trial"][0]["theta"])
+    steps = np.diff(th, axis=0) / np.diff(r["checkpoints"])[:, None]
+    np.testing.assert_allclose(np.abs(steps), [[0.002, 0.002, 0.01, 0.01]] * 3, rtol=1e-9)  # a ramp at full speed
+    text = render_drift_table(drift_walk)
+    assert "(mean, x)" in text and "(us)" in text and "ellipsoid min-volume" in text
+    for name in drift_walk["skipped"]:
+        assert f"skipped: {name}" in text
+    assert write_outputs(drift_walk, str(tmp_path)) == ["compare.json"]
+    back = json.loads((tmp_path / "compare.json").read_text())
+    assert back["mode"] == "drift" and back["summary"].keys() == drift_walk["summary"].keys()
+
+
+def test_compare_drift_bad_input():
+    from setmembership.compare import compare_drift
+
+    for kwargs in ({"plant": "arx"}, {"motion": "jump"}, {"drift": 0.0}, {"drift": -0.1}, {"drift": [0.1, 0.1]},
+                   {"noise": -1.0}, {"samples": 1}):
+        with pytest.raises(ValueError):
+            compare_drift(trials=1, samples=kwargs.pop("samples", 10), executor=SerialExecutor(), **kwargs)
+
+
+def test_cli_compare_drift(tmp_path, capsys):
+    from setmembership.cli import main
+
+    out = tmp_path / "res"
+    assert main(["compare", "--drift", "0.002", "--trials", "1", "--samples", "20", "--workers", "1",
+                 "--no-progress", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "drift box 0.002 per sample (random walk)" in text and "ellipsoid min-trace" in text
+    assert json.loads((out / "compare.json").read_text())["samples"] == 20
+    for bad in (["--drift", "0.01", "--plant", "arx"], ["--motion", "ramp"], ["--plant", "regression"],
+                ["--drift", "nan"]):
+        with pytest.raises(SystemExit) as exc:
+            main(["compare", *bad, "--out", str(tmp_path / "x")])
+        assert exc.value.code == 2
+    assert not (tmp_path / "x").exists()

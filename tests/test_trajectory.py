@@ -65,3 +65,34 @@ def test_trajectory_lp_input_and_empty_set():
         trajectory_interval_hull(Phi, np.zeros(2), 0.1, 0.1, -np.ones(2), np.ones(2))
     with pytest.raises(ValueError, match="empty"):
         trajectory_interval_hull(Phi, np.array([0.0, 0.0, 100.0]), 0.1, 0.0, -np.ones(2), np.ones(2))
+
+
+def test_trajectory_lp_with_several_rows_per_sample():
+    from setmembership import Box, PolytopeEstimator
+    from setmembership.sets import Ellipsoid
+
+    n, N, bound = 3, 40, 0.2
+    th, Phi, y = walk(8, n, 2 * N, 0.0, bound)
+    # no drift: two rows per sample is the static exact set of all the rows
+    lo, hi = trajectory_interval_hull(Phi, y, bound, 0.0, -5 * np.ones(n), 5 * np.ones(n), rows_per_sample=2)
+    poly = PolytopeEstimator(Box(-5 * np.ones(n), 5 * np.ones(n)))
+    poly.update_batch(Phi, y, bound)
+    plo, phi_ = poly.interval_hull()
+    np.testing.assert_allclose(lo, plo, atol=1e-7)
+    np.testing.assert_allclose(hi, phi_, atol=1e-7)
+    # with drift: the ellipsoid with rows_per_sample=2 is an outer bound of it
+    delta = 0.01
+    lo, hi = trajectory_interval_hull(Phi, y, bound, delta, -5 * np.ones(n), 5 * np.ones(n), rows_per_sample=2)
+    e = EllipsoidEstimator.from_box(-5 * np.ones(n), 5 * np.ones(n))
+    e.update(Phi[:2], y[:2], np.full(2, bound))
+    e.drift = delta
+    e.update_batch(Phi[2:], y[2:], bound, rows_per_sample=2)
+    elo, ehi = e.interval_hull()
+    assert (elo <= lo + 1e-9).all() and (hi <= ehi + 1e-9).all()
+    # one row per sample (a drift step between the two rows too) is a larger set
+    lo1, hi1 = trajectory_interval_hull(Phi, y, bound, delta, -5 * np.ones(n), 5 * np.ones(n))
+    assert (lo1 <= lo + 1e-9).all() and (hi <= hi1 + 1e-9).all()
+    with pytest.raises(ValueError, match="rows_per_sample"):
+        trajectory_interval_hull(Phi[:5], y[:5], bound, delta, -np.ones(n), np.ones(n), rows_per_sample=2)
+    with pytest.raises(ValueError, match="ellipsoidal"):
+        trajectory_interval_hull(Phi, y, bound, Ellipsoid(np.zeros(n), np.eye(n)), -np.ones(n), np.ones(n))
