@@ -11,12 +11,23 @@ random walk, the worst case the bound allows spread evenly) is measured by strip
 * the exact set of the drifting parameter at the last sample, the projection of
   the trajectory polytope over all samples (``trajectory_interval_hull``; 2n LPs).
 
+Then the same parameter, but the bound on its change an ellipsoid
+``{d : d' W^-1 d <= 1}`` (a ball here), which ``drift=`` also takes: its steps
+are drawn inside the ball, and the ellipsoid with the ball as its drift bound is
+set against the one given only the ball's bounding box.
+
 Run from the repository root: ``python examples/05_drifting_parameters.py``.
+``python examples/05_drifting_parameters.py compare DELTA`` prints instead what
+``setmembership compare --drift DELTA --workers 1`` prints (every estimator with a
+drift step against the exact set, 10 trials of 300 samples), without writing files.
 """
+
+import sys
 
 import numpy as np
 
 from setmembership import EllipsoidEstimator, Status
+from setmembership.sets import Ellipsoid
 from setmembership.trajectory import trajectory_interval_hull
 
 
@@ -63,7 +74,42 @@ def main():
     print("With the drift step the ellipsoid contains the exact set at the last sample (checked).")
     for note in notes:
         print(note + ".")
+    ellipsoidal_bound(n, N, bound, lower, upper)
+
+
+def ellipsoidal_bound(n, N, bound, lower, upper):
+    r = 0.005
+    W = r * r * np.eye(n)  # the ball of radius r: |theta_{k+1} - theta_k| <= r
+    rng = np.random.default_rng(1)
+    u = rng.normal(size=(N - 1, n))
+    u *= r * rng.uniform(size=(N - 1, 1)) ** (1 / n) / np.linalg.norm(u, axis=1, keepdims=True)
+    theta = np.empty((N, n))
+    theta[0] = rng.uniform(-1, 1, n)
+    theta[1:] = theta[0] + np.cumsum(u, axis=0)
+    Phi = rng.normal(size=(N, n))
+    y = np.einsum("ij,ij->i", Phi, theta) + rng.uniform(-bound, bound, N)
+    print()
+    print(f"steps inside the ball of radius {r} (an ellipsoidal drift bound), n = {n}, {N} samples")
+    print(f"  {'estimator':<44} {'mean width':>10} {'log volume':>10} {'truth in':>8}")
+    for method in ("min-volume", "min-trace"):
+        for name, drift in (("ball", Ellipsoid(np.zeros(n), W)), ("its bounding box", r)):
+            est = EllipsoidEstimator.from_box(lower, upper, method=method)
+            est.update(Phi[0], y[0], bound)
+            est.drift = drift
+            est.update_batch(Phi[1:], y[1:], bound)
+            elo, ehi = est.interval_hull()
+            print(f"  {method + ', drift bound: ' + name:<44} {float(np.mean(ehi - elo)):>10.4f} "
+                  f"{est.log_volume():>10.3f} {str(est.contains(theta[-1])):>8}")
+
+
+def compare_table(delta):
+    from setmembership.compare import SerialExecutor, compare_drift, render_drift_table
+
+    print(render_drift_table(compare_drift(drift=delta, executor=SerialExecutor())))
 
 
 if __name__ == "__main__":
-    main()
+    if len(sys.argv) == 3 and sys.argv[1] == "compare":
+        compare_table(float(sys.argv[2]))
+    else:
+        main()
