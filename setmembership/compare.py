@@ -678,6 +678,11 @@ def _import(path):
 def drift_estimators(lower, upper):
     """The estimators of :data:`DRIFT_ESTIMATORS` that have a drift step, started from the box.
 
+    Parameters
+    ----------
+    lower, upper : array_like, shape (n,)
+        The prior box.
+
     Returns
     -------
     used : list of (str, estimator)
@@ -736,7 +741,17 @@ def _feed(est, Phi, y, b, rps, delta, first, batch):
 
 
 def drift_warm_up(plant):
-    """:func:`warm_up` for the drift comparison: one small untimed trial per process and plant."""
+    """:func:`warm_up` for the drift comparison: one small untimed trial per process and plant.
+
+    Parameters
+    ----------
+    plant : {"regression", "arm"}
+
+    Returns
+    -------
+    float
+        Seconds spent (0 if this process was already warm for ``plant``).
+    """
     key = ("drift", plant)
     if key in _WARM:
         return 0.0
@@ -922,7 +937,17 @@ def compare_drift(plant="regression", drift=0.005, motion="walk", trials=10, sam
 
 
 def render_drift_table(result):
-    """The printed table of a :func:`compare_drift` result (plain text, units in the header)."""
+    """The printed table of a :func:`compare_drift` result (plain text, units in the header).
+
+    Parameters
+    ----------
+    result : dict
+        From :func:`compare_drift`.
+
+    Returns
+    -------
+    str
+    """
     d = result["drift"]
     dtxt = f"{d[0]:g}" if len(set(d)) == 1 else "[" + ", ".join(f"{v:g}" for v in d) + "]"
     lines = [f"{result['plant']}: {result['trials']} trials x {result['samples']} samples, noise {result['noise']:g}, "
