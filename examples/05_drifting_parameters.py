@@ -18,8 +18,8 @@ set against the one given only the ball's bounding box.
 
 Run from the repository root: ``python examples/05_drifting_parameters.py``.
 ``python examples/05_drifting_parameters.py compare DELTA`` prints instead what
-``setmembership compare --drift DELTA --workers 1`` prints (every estimator with a
-drift step against the exact set, 10 trials of 300 samples), without writing files.
+``setmembership compare --drift DELTA --trials 5 --workers 1`` prints (every estimator
+with a drift step against the exact set, 5 trials of 300 samples), without writing files.
 """
 
 import sys
@@ -105,7 +105,7 @@ def ellipsoidal_bound(n, N, bound, lower, upper):
 def compare_table(delta):
     from setmembership.compare import SerialExecutor, compare_drift, render_drift_table
 
-    print(render_drift_table(compare_drift(drift=delta, executor=SerialExecutor())))
+    print(render_drift_table(compare_drift(drift=delta, trials=5, executor=SerialExecutor())))
 
 
 if __name__ == "__main__":
