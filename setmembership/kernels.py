@@ -977,6 +977,9 @@ def ud_predict_box(ud, delta, method, inflation, work):
 # Drift: the ellipsoid's outer bound of its Minkowski sum with an ellipsoid.
 
 _JACOBI_SWEEPS = 60
+# columns count as orthogonal below this cosine: the singular values are then exact to about
+# its square, relatively (they only choose the weight, which any value keeps sound)
+_JACOBI_TOL = 1e-9
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
@@ -993,8 +996,9 @@ def minkowski_min_volume_weight(sigma):
     :math:`p(p+1)`, :math:`h(p) = \sum_i p(p+1)/(p+\nu_i)`, increases strictly
     with :math:`p` and is decreasing in every :math:`\nu_i`; with all
     :math:`\nu_i = \nu` the root is :math:`\sqrt\nu`, so the root lies in
-    :math:`[\sigma_{\min}, \sigma_{\max}]`. It is found by bisection on
-    :math:`\log p` in that bracket, to a relative :math:`4u`, with every
+    :math:`[\sigma_{\min}, \sigma_{\max}]`. It is found by Newton's method
+    safeguarded by that bracket (a bisection step on :math:`\log p` whenever
+    Newton would leave it), to a relative :math:`10^{-13}`, with every
     term evaluated as :math:`(p/\sigma_i)((p+1)/\sigma_i)/(1 + (p/\sigma_i)/\sigma_i)`
     so that no :math:`\nu_i` is formed (no overflow for :math:`\sigma_i` up to
     the float64 limit).
@@ -1021,22 +1025,36 @@ def minkowski_min_volume_weight(sigma):
         hi = max(hi, s)
     if not hi > lo:
         return lo
+    # safeguarded Newton on h(p) - n in the bracket (a bisection step on log p whenever
+    # Newton would leave it or stalls); h'(p) = sum (p^2 + 2 p nu + nu) / (p + nu)^2, all
+    # terms scaled by nu^2 (no nu is formed)
+    p = lo * math.sqrt(hi / lo)
     for _ in range(200):
-        mid = lo * math.sqrt(hi / lo)  # geometric midpoint, without forming lo * hi
-        if not (mid > lo and mid < hi):
-            break
         h = 0.0
+        dh = 0.0
         for i in range(n):
             s = sigma[i]
-            r = mid / s
-            h += r * ((mid + 1.0) / s) / (1.0 + r / s)
-        if h < n:
-            lo = mid
+            r = p / s
+            rs = r / s  # p / nu
+            q = 1.0 + rs  # (p + nu) / nu
+            h += r * ((p + 1.0) / s) / q
+            dh += (rs * rs + 2.0 * rs + (1.0 / s) / s) / (q * q)
+        f = h - n
+        if f < 0.0:
+            lo = p
         else:
-            hi = mid
-        if hi <= lo * (1.0 + 4.0 * _UNIT_ROUNDOFF):
+            hi = p
+        if f == 0.0 or hi <= lo * (1.0 + 4.0 * _UNIT_ROUNDOFF):
             break
-    return lo * math.sqrt(hi / lo)
+        step = f / dh
+        new = p - step
+        if not (new > lo and new < hi) or abs(step) > 0.5 * (hi - lo):
+            new = lo * math.sqrt(hi / lo)  # bisection on log p
+        if abs(new - p) <= 1e-13 * p:
+            p = new
+            break
+        p = new
+    return p
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
@@ -1080,13 +1098,15 @@ def ud_relative_singular_values(ud, w_ud, sigma, work):
                     x -= w_ud[i, k] * work[k * n + j]
             work[i * n + j] = x
     big = 0.0
+    for j in range(n):
+        sigma[j] = math.sqrt(ud[j, j])  # D^{1/2}, for the columns
     for i in range(n):
         dw = w_ud[i, i]
         if not (dw > 0.0 and dw < math.inf):
             return False
         ri = 1.0 / math.sqrt(dw)
         for j in range(i, n):
-            v = work[i * n + j] * math.sqrt(ud[j, j]) * ri
+            v = work[i * n + j] * sigma[j] * ri
             work[i * n + j] = v
             big = max(big, abs(v))
     if not (big > 0.0 and big < math.inf):
@@ -1094,21 +1114,24 @@ def ud_relative_singular_values(ud, w_ud, sigma, work):
     inv_big = 1.0 / big
     for i in range(n * n):
         work[i] *= inv_big
-    # one-sided Jacobi: rotate pairs of columns until they are orthogonal
+    # one-sided Jacobi: rotate pairs of columns until they are orthogonal. The squared
+    # column norms (in sigma) are recomputed at each sweep and updated by each rotation
+    # (a' = a - t g, b' = b + t g).
     for _ in range(_JACOBI_SWEEPS):
+        for j in range(n):
+            s2 = 0.0
+            for i in range(n):
+                s2 += work[i * n + j] * work[i * n + j]
+            sigma[j] = s2
         rotated = False
         for p in range(n - 1):
             for q in range(p + 1, n):
-                alpha = 0.0
-                beta = 0.0
+                alpha = sigma[p]
+                beta = sigma[q]
                 gamma = 0.0
                 for i in range(n):
-                    bp = work[i * n + p]
-                    bq = work[i * n + q]
-                    alpha += bp * bp
-                    beta += bq * bq
-                    gamma += bp * bq
-                if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(alpha * beta):
+                    gamma += work[i * n + p] * work[i * n + q]
+                if gamma == 0.0 or abs(gamma) <= _JACOBI_TOL * math.sqrt(alpha * beta):
                     continue
                 rotated = True
                 zeta = (beta - alpha) / (2.0 * gamma)
@@ -1123,6 +1146,8 @@ def ud_relative_singular_values(ud, w_ud, sigma, work):
                     bq = work[i * n + q]
                     work[i * n + p] = c * bp - s * bq
                     work[i * n + q] = s * bp + c * bq
+                sigma[p] = max(alpha - t * gamma, 0.0)
+                sigma[q] = beta + t * gamma
         if not rotated:
             break
     for j in range(n):
