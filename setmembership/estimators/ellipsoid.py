@@ -397,8 +397,8 @@ class EllipsoidEstimator:
           :math:`\sum_i 1/(p + \nu_i) = n/(p(p+1))` with :math:`\nu_i` the
           eigenvalues of :math:`W^{-1}P`
           (:func:`setmembership.kernels.ud_predict_ellipsoid`). The eigenvalues
-          make the min-volume step O(n^3): about 1 us for n = 4, against 0.3 us for
-          a box (one compiled loop, this machine).
+          make the min-volume step O(n^3) per sample (plus the n rank-one
+          adds); the min-trace one needs only the two traces.
 
         The factor stays valid.
 
