@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from setmembership import EllipsoidEstimator, InconsistentDataError, Status, kernels
+from setmembership.sets import Box, Ellipsoid
 
 METHODS = ["min-volume", "min-trace", "dasgupta-huang"]
 
@@ -174,7 +175,7 @@ def test_predict_validates_and_keeps_the_state():
 
 
 def test_parallelotope_predict_contains_the_minkowski_sum_and_tracks_a_walk():
-    from setmembership import Box, ParallelotopeEstimator
+    from setmembership import ParallelotopeEstimator
 
     rng = np.random.default_rng(8)
     n = 3
@@ -364,8 +365,6 @@ def test_ellipsoidal_drift_kernels_run_inside_a_users_njit_loop():
     np.testing.assert_allclose(center, est.center, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(ud, est.ud, rtol=1e-9, atol=1e-14)
 
-
-from setmembership.sets import Box, Ellipsoid  # noqa: E402
 
 
 def ellipsoid_walk(rng, W, N, bound, speed=1.0):
