@@ -93,6 +93,7 @@ from .control.computed_torque import ComputedTorqueController, computed_torque_i
 from .control.slotine_li import SlotineLiController, slotine_li_into
 from .control.unfalsified import UnfalsifiedController, ellipsoid_update_flops
 from .estimators.base import prior_ball_radius2
+from .sets import Ellipsoid
 from .plants.base import OK
 from .plants.single_link import SingleLink, single_link_forward_dynamics_into, single_link_regressor_into
 from .plants.two_link import TwoLinkArm, forward_dynamics_into, regressor_into
@@ -798,7 +799,9 @@ def _controller_setup(controller, scenario):
                         flops_updated=ellipsoid_update_flops(p, True), flops_noinfo=ellipsoid_update_flops(p, False))
         if scenario.reset_on_switch:
             settings["reset_k"] = np.ascontiguousarray(switch_k[(switch_k > 0) & (switch_k < N)])
-        if unf.compiled:
+        # the compiled loop's drift step is the box's (kernels.ud_predict_box); an ellipsoid
+        # with an ellipsoidal drift bound runs through its own update calls instead
+        if unf.compiled and not isinstance(getattr(unf.estimator, "drift", None), Ellipsoid):
             est = unf.estimator
             settings.update(mode=_MODE_ELLIPSOID, recentre=unf.ellipsoid_reset == "recentre")
         else:

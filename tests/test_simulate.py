@@ -296,3 +296,24 @@ def test_payload_scenario_and_its_drift_bound():
         payload_scenario(t_final=0.1, profile=lambda t: (np.full(t.shape, -1.0), 0.0))
     with pytest.raises(ValueError, match="profile"):
         payload_scenario(t_final=0.1, profile=lambda t: (np.full(t.shape, np.nan), 0.0))
+
+
+def test_ellipsoidal_drift_bound_in_the_closed_loop():
+    """An ellipsoid with an ellipsoidal drift bound runs through its own update calls (the
+    compiled loop's drift step is the box's): the same loop, the set tracks the payload."""
+    from setmembership.sets import Ellipsoid
+    from setmembership.status import Status
+    from setmembership.simulate import payload_drift_bound, payload_scenario, simulate
+
+    sc = payload_scenario(t_final=0.4)
+    d = payload_drift_bound(sc)
+    lo, up = physical_prior()
+    # the smallest ellipsoid around the drift box: axes 2 d
+    est = EllipsoidEstimator.from_box(lo, up, on_inconsistent="status", drift=Ellipsoid(np.zeros(4), np.diag(4 * d**2)))
+    res = simulate(sc, UnfalsifiedController(est, auto_reset=True))
+    assert res.stable
+    assert len(res.falsification_times) > 0
+    assert len(res.inconsistent_times) == 0
+    assert est.counts[Status.UPDATED] > 0
+    # the truth at the end is inside the tracked set
+    assert est.contains(sc.thetas[-1])
