@@ -31,10 +31,10 @@ plain numpy: one sample (predict plus a 2-row update) takes on the order of
 
 import numpy as np
 
-from .._validation import as_float_array, as_positive, as_spd_matrix, as_vector
+from .._validation import as_drift_set, as_float_array, as_positive, as_spd_matrix, as_vector
 from ..status import Status
 
-__all__ = ["KalmanEstimator"]
+__all__ = ["KalmanEstimator", "drift_covariance"]
 
 _NOISE_MODELS = ("uniform", "bound")
 
@@ -47,6 +47,30 @@ def _kalman_filter_class():
             "KalmanEstimator needs the optional dependency 'filterpy' "
             "(pip install filterpy, or pip install setmembership[compare])") from exc
     return KalmanFilter
+
+
+def drift_covariance(drift, n):
+    r"""Covariance of a drift ``d`` uniform on the drift set (the Kalman model of a drift bound).
+
+    A box :math:`[-\delta, \delta]`: :math:`\operatorname{diag}(\delta^2/3)`; an
+    ellipsoid :math:`\{d : d^\top W^{-1} d \le 1\}` in :math:`n` dimensions:
+    :math:`W/(n + 2)`.
+
+    Parameters
+    ----------
+    drift : float, array_like (n,), Box or Ellipsoid
+        The drift bound (:func:`setmembership._validation.as_drift_set`).
+    n : int
+        Number of parameters.
+
+    Returns
+    -------
+    ndarray (n, n)
+    """
+    ds = as_drift_set(drift, n, "drift")
+    if ds.kind == "box":
+        return np.diag(ds.delta ** 2 / 3.0)
+    return ds.W / (n + 2.0)
 
 
 class KalmanEstimator:
@@ -68,6 +92,10 @@ class KalmanEstimator:
         ``update(Phi (2, n), y (2,), bound)`` is one sample).
     noise_model : {"uniform", "bound"}
         Measurement variance ``bound**2 / 3`` or ``bound**2``.
+    drift : float, array_like (n,), Box or Ellipsoid, optional
+        A drift bound per sample, as the set-membership estimators take it
+        (:meth:`predict`); the process noise is then its covariance
+        (:func:`drift_covariance`) instead of ``process_noise``.
 
     Attributes
     ----------
@@ -75,7 +103,7 @@ class KalmanEstimator:
         The underlying filter (``filter.x`` is an ``(n, 1)`` column).
     """
 
-    def __init__(self, mean, covariance, process_noise=0.0, rows_per_sample=1, noise_model="uniform"):
+    def __init__(self, mean, covariance, process_noise=0.0, rows_per_sample=1, noise_model="uniform", drift=None):
         mean = as_vector(mean, "mean")
         n = mean.shape[0]
         if n == 0:
@@ -90,6 +118,11 @@ class KalmanEstimator:
         qn = np.full(n, float(qn)) if qn.ndim == 0 else as_vector(qn, "process_noise", n)
         if (qn < 0).any():
             raise ValueError(f"process_noise must be >= 0, got {qn}")
+        Q = np.diag(qn)
+        if drift is not None:
+            if qn.any():
+                raise ValueError("give process_noise or drift, not both")
+            Q = drift_covariance(drift, n)
         if int(rows_per_sample) != rows_per_sample or rows_per_sample < 1:
             raise ValueError(f"rows_per_sample must be a positive integer, got {rows_per_sample}")
         if noise_model not in _NOISE_MODELS:
@@ -99,7 +132,7 @@ class KalmanEstimator:
         self.noise_model = noise_model
         self._prior_mean = mean.copy()
         self._prior_cov = cov.copy()
-        self._Q = np.diag(qn)
+        self._Q = Q
         self.filter = KalmanFilter(dim_x=n, dim_z=1)
         self.filter.F = np.eye(n)
         self.filter.Q = self._Q.copy()
@@ -150,8 +183,9 @@ class KalmanEstimator:
 
     def copy(self):
         """An independent copy."""
-        new = KalmanEstimator(self._prior_mean, self._prior_cov, np.diag(self._Q),
-                              self.rows_per_sample, self.noise_model)
+        new = KalmanEstimator(self._prior_mean, self._prior_cov, 0.0, self.rows_per_sample, self.noise_model)
+        new._Q = self._Q.copy()
+        new.filter.Q = self.filter.Q.copy()
         new.filter.x = self.filter.x.copy()
         new.filter.P = self.filter.P.copy()
         new._row_phase = self._row_phase
@@ -181,6 +215,37 @@ class KalmanEstimator:
         return f"KalmanEstimator(n_params={self.n_params}, center={np.array2string(self.center, precision=4)})"
 
     # ----------------------------------------------------------------- updates
+    def predict(self, drift=None):
+        r"""Drift step of the random walk: :math:`P \leftarrow P + \operatorname{Cov}(d)`.
+
+        The Kalman counterpart of the set-membership estimators' ``predict``:
+        the parameter moves by ``d`` before the next sample, taken uniform on
+        the drift set (:func:`drift_covariance`), so its covariance is added.
+        Unlike theirs, the result is not a guarantee: a Gaussian model keeps no
+        set. The mean does not move.
+
+        Parameters
+        ----------
+        drift : float, array_like (n,), Box or Ellipsoid, optional
+            The drift bound (as the set-membership estimators take it); default:
+            the process noise ``Q`` of the constructor.
+
+        Returns
+        -------
+        Status
+            ``UPDATED``, or ``NO_INFORMATION`` for a zero drift.
+
+        Raises
+        ------
+        ValueError
+            A negative or non-finite drift, or a wrong length (state unchanged).
+        """
+        Q = self._Q if drift is None else drift_covariance(drift, self.n_params)
+        if not Q.any():
+            return Status.NO_INFORMATION
+        self.filter.P = self.filter.P + Q
+        return Status.UPDATED
+
     def update(self, phi, y, bound):
         """Process one row (1-D ``phi``) or the rows of one vector measurement (2-D ``phi``).
 
