@@ -42,9 +42,9 @@ import numba
 import numpy as np
 
 from .. import config
-from .._validation import as_vector
+from .._validation import as_drift_set, as_vector
 
-__all__ = ["Estimator", "CompiledEstimator", "prior_ball", "prior_ball_radius2", "reset_at",
+__all__ = ["DriftOption", "Estimator", "CompiledEstimator", "prior_ball", "prior_ball_radius2", "reset_at",
            "default_centre", "is_compiled"]
 
 
@@ -273,3 +273,41 @@ def default_centre(est):
     with the tie-break towards the parameter in the loop), else ``"center"``.
     """
     return getattr(est, "preferred_centre", "center")
+
+
+def drift_option(value, n):
+    """The ``drift=`` option: ``None`` or a validated drift set (:func:`setmembership._validation.as_drift_set`)."""
+    return None if value is None else as_drift_set(value, n, "drift")
+
+
+def drift_public(ds):
+    """The drift option as the user sees it: ``None``, the box's half-widths (a copy), or an ``Ellipsoid``."""
+    if ds is None:
+        return None
+    if ds.kind == "box":
+        return ds.delta.copy()
+    from ..sets import Ellipsoid
+
+    return Ellipsoid(np.zeros(ds.W.shape[0]), ds.W.copy())
+
+
+class DriftOption:
+    """The ``drift`` option of an estimator that keeps it as ``self._drift`` (a drift set or ``None``)."""
+
+    @property
+    def drift(self):
+        r"""Drift bound per sample (a copy): the box's half-widths, an ``Ellipsoid``, or ``None``.
+
+        Set it to a scalar or ``(n,)`` vector of half-widths (the box
+        :math:`\theta_{k+1} - \theta_k \in [-\delta, \delta]`), a
+        :class:`~setmembership.sets.Box` symmetric about 0, an
+        :class:`~setmembership.sets.Ellipsoid` centred at 0 (the drift set
+        :math:`\{d : d^\top W^{-1} d \le 1\}`), or ``None``. When set, every
+        sample (:meth:`update` call, or ``rows_per_sample`` rows of
+        :meth:`update_batch`) is preceded by :meth:`predict` with it.
+        """
+        return drift_public(self._drift)
+
+    @drift.setter
+    def drift(self, value):
+        self._drift = drift_option(value, self.n_params)

@@ -46,7 +46,7 @@ from .. import config, kernels
 from .._scipy import row_norms
 from .._validation import as_float_array, as_nonnegative_scalar, as_vector
 from .parallelotope import (ParallelotopeEstimator, _check_inflation, _check_policy, _drift_arrays, _drift_option,
-                            _drift_public, _prior_box, _RecursiveSet)
+                            _prior_box, _RecursiveSet)
 
 __all__ = ["ExactPolytopeEstimator"]
 
@@ -611,21 +611,6 @@ class ExactPolytopeEstimator(_RecursiveSet):
 
 
     # ------------------------------------------------------------- drift step
-    @property
-    def drift(self):
-        r"""Drift bound per sample (a copy): the box's half-widths, an ``Ellipsoid``, or ``None``.
-
-        Set it to a scalar or ``(n,)`` vector of half-widths, a symmetric
-        :class:`~setmembership.sets.Box`, an :class:`~setmembership.sets.Ellipsoid`
-        centred at 0, or ``None``. When set, every sample (:meth:`update` call, or
-        ``rows_per_sample`` rows of :meth:`update_batch`) is preceded by
-        :meth:`predict` with it.
-        """
-        return _drift_public(self._drift)
-
-    @drift.setter
-    def drift(self, value):
-        self._drift = _drift_option(value, self._n)
 
     def _k_predict(self, ds):
         """The drift step on the state: facets shifted, vertices moved (or rebuilt by qhull); a status code."""

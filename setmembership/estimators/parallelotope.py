@@ -36,6 +36,8 @@ from .. import config, kernels
 from .._scipy import row_norms
 from .._validation import (as_drift_set, as_float_array, as_nonnegative_scalar, as_real_scalar, as_regressors,
                            as_vector, first_bad_row, one_bound, raise_invalid_row)
+from .base import DriftOption
+from .base import drift_option as _drift_option
 from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
 
 __all__ = ["ParallelotopeEstimator"]
@@ -82,22 +84,6 @@ def _prior_box(prior, upper=None):
     return lower.copy(), upper.copy()
 
 
-def _drift_option(value, n):
-    """The ``drift=`` option: ``None`` or a validated drift set (see :func:`_validation.as_drift_set`)."""
-    return None if value is None else as_drift_set(value, n, "drift")
-
-
-def _drift_public(ds):
-    """The drift option as the user sees it: ``None``, the box's half-widths, or an ``Ellipsoid``."""
-    if ds is None:
-        return None
-    if ds.kind == "box":
-        return ds.delta.copy()
-    from ..sets import Ellipsoid
-
-    return Ellipsoid(np.zeros(ds.W.shape[0]), ds.W.copy())
-
-
 def _drift_arrays(ds, n):
     """``(kind, delta, W)`` for the kernels (the unused one a placeholder of the right shape)."""
     if ds.kind == "box":
@@ -112,7 +98,7 @@ def _rows_per_sample(value):
     return int(rps)
 
 
-class _RecursiveSet:
+class _RecursiveSet(DriftOption):
     """Shared public behaviour of the recursive set estimators (validation, policies, batches).
 
     A subclass provides ``_k_one(phi, y, bound) -> code`` (counts kept by the
@@ -309,23 +295,6 @@ class _RecursiveSet:
     def _count(self, code):
         self._counts_array()[code] += 1
 
-    @property
-    def drift(self):
-        r"""Drift bound per sample (a copy): the box's half-widths, an ``Ellipsoid``, or ``None``.
-
-        Set it to a scalar or ``(n,)`` vector of half-widths (the box
-        :math:`\theta_{k+1} - \theta_k \in [-\delta, \delta]`), a
-        :class:`~setmembership.sets.Box` symmetric about 0, an
-        :class:`~setmembership.sets.Ellipsoid` centred at 0 (the drift set
-        :math:`\{d : d^\top W^{-1} d \le 1\}`), or ``None``. When set, every
-        sample (:meth:`update` call, or ``rows_per_sample`` rows of
-        :meth:`update_batch`) is preceded by :meth:`predict` with it.
-        """
-        return _drift_public(self._drift)
-
-    @drift.setter
-    def drift(self, value):
-        self._drift = _drift_option(value, self._n)
 
     def predict(self, drift=None):
         r"""Drift step: replace the set by a sound outer bound of its Minkowski sum with the drift set.

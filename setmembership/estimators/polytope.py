@@ -31,6 +31,7 @@ from .._scipy import chebyshev_lp, row_normalise, row_norms, support_lp, support
 from .._validation import (as_drift_set, as_float_array, as_matrix, as_nonnegative_scalar, as_real_scalar,
                            as_regressors, as_vector, first_bad_row, one_bound)
 from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
+from .base import DriftOption
 
 __all__ = ["PolytopeEstimator"]
 
@@ -97,7 +98,7 @@ def _record(kind, t0, results, n_constraints, status):
     }
 
 
-class PolytopeEstimator:
+class PolytopeEstimator(DriftOption):
     r"""Exact set-membership estimator: prior :math:`\cap` all strips, with LP centres.
 
     Parameters
@@ -666,25 +667,6 @@ class PolytopeEstimator:
         return r < -self._empty_tol(x)
 
     # ------------------------------------------------------------ drift step
-    @property
-    def drift(self):
-        r"""Drift bound per sample (a copy): the box's half-widths, an ``Ellipsoid``, or ``None``.
-
-        Set it to a scalar or ``(n,)`` vector of half-widths (the box
-        :math:`\theta_{k+1} - \theta_k \in [-\delta, \delta]`), a
-        :class:`~setmembership.sets.Box` symmetric about 0, an
-        :class:`~setmembership.sets.Ellipsoid` centred at 0 (the drift set
-        :math:`\{d : d^\top W^{-1} d \le 1\}`), or ``None``. When set, every
-        sample (:meth:`update` call, or ``rows_per_sample`` rows of
-        :meth:`update_batch`) is preceded by :meth:`predict` with it.
-        """
-        from .parallelotope import _drift_public
-
-        return _drift_public(self._drift)
-
-    @drift.setter
-    def drift(self, value):
-        self._drift = None if value is None else as_drift_set(value, self._n, "drift")
 
     def predict(self, drift=None):
         r"""Drift step: replace the set by a sound outer bound of its Minkowski sum with the drift set :math:`D`.

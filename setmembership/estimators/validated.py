@@ -10,7 +10,7 @@ from .. import config
 from .._validation import as_drift_set, as_real_scalar, one_bound
 from ..sets import Box, Ellipsoid, Polytope
 from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
-from .base import prior_ball
+from .base import DriftOption, prior_ball
 from .ellipsoid import EllipsoidEstimator
 from .polytope import PolytopeEstimator
 
@@ -89,7 +89,7 @@ def first_violated_strip(Phi, lo, hi, theta, rtol):
     return -1
 
 
-class ValidatedEstimator:
+class ValidatedEstimator(DriftOption):
     r"""Ellipsoid every sample, its centre validated by the stored data, the LP as fallback.
 
     This is the design's point: the recursive ellipsoid (O(n^2) per strip)
@@ -353,23 +353,6 @@ class ValidatedEstimator:
                 f"n_strips={self.n_strips}, n_fallbacks={self.n_fallbacks}/{self.n_validations})")
 
     # ------------------------------------------------------------- drift step
-    @property
-    def drift(self):
-        r"""Drift bound per sample (a copy): the box's half-widths, an ``Ellipsoid``, or ``None``.
-
-        Set it to a scalar or ``(n,)`` vector of half-widths, a symmetric
-        :class:`~setmembership.sets.Box`, an :class:`~setmembership.sets.Ellipsoid`
-        centred at 0, or ``None``. When set, every sample (:meth:`update` call, or
-        ``rows_per_sample`` rows of :meth:`update_batch`) is preceded by
-        :meth:`predict` with it.
-        """
-        from .parallelotope import _drift_public
-
-        return _drift_public(self._drift)
-
-    @drift.setter
-    def drift(self, value):
-        self._drift = None if value is None else as_drift_set(value, self.n_params, "drift")
 
     def predict(self, drift=None):
         r"""Drift step in both parts: each becomes a sound outer bound of its sum with the drift set.
