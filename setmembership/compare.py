@@ -416,6 +416,45 @@ def _trial(plant, samples, noise, seed, trial, checkpoints, projection_dims):
     return out
 
 
+
+def _run_arguments(trials, samples, noise, seed, workers):
+    """The checked ``(trials, samples, noise)`` of a comparison (``seed`` and ``workers`` checked too)."""
+    trials, samples = int(trials), int(samples)
+    if trials < 1 or samples < 2:
+        raise ValueError("trials must be >= 1 and samples >= 2")
+    noise = float(noise)
+    if not (noise > 0 and math.isfinite(noise)):
+        raise ValueError(f"noise must be a positive finite number, got {noise}")
+    if int(seed) != seed or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed}")  # numpy seeds are >= 0
+    if workers is not None and (int(workers) != workers or workers < 1):
+        raise ValueError(f"workers must be a positive integer, got {workers}")
+    return trials, samples, noise
+
+
+def _run_trials(executor, own, results, progress, submit):
+    """Run trial ``i`` as ``submit(i)`` (a future) for every slot of ``results``, in place.
+
+    On an error or Ctrl-C an executor of our own (``own``) stops at once: the
+    trials not started are cancelled and our running workers ended.
+    """
+    trials = len(results)
+    try:
+        futs = {submit(i): i for i in range(trials)}
+        for n_done, fut in enumerate(as_completed(futs), 1):
+            results[futs[fut]] = fut.result()
+            if progress is not None:
+                progress(n_done, trials, f"trial {futs[fut]}")
+    except BaseException:
+        if own:
+            procs = list((getattr(executor, "_processes", None) or {}).values())  # shutdown() forgets them
+            executor.shutdown(wait=False, cancel_futures=True)
+            for proc in procs:
+                proc.terminate()
+        raise
+    if own:
+        executor.shutdown()
+
 def compare(plant="arx", trials=20, samples=200, noise=None, seed=0, executor=None, workers=None,
             progress=None):
     """Ellipsoid, parallelotope and exact polytope over random trials, on any ``concurrent.futures`` executor.
@@ -462,16 +501,8 @@ def compare(plant="arx", trials=20, samples=200, noise=None, seed=0, executor=No
     """
     if plant not in PLANTS:
         raise ValueError(f"plant must be one of {PLANTS}, got {plant!r}")
-    trials, samples = int(trials), int(samples)
-    if trials < 1 or samples < 2:
-        raise ValueError("trials must be >= 1 and samples >= 2")
-    noise = DEFAULT_NOISE[plant] if noise is None else float(noise)
-    if not (noise > 0 and math.isfinite(noise)):
-        raise ValueError(f"noise must be a positive finite number, got {noise}")
-    if int(seed) != seed or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed}")  # numpy seeds are >= 0
-    if workers is not None and (int(workers) != workers or workers < 1):
-        raise ValueError(f"workers must be a positive integer, got {workers}")
+    trials, samples, noise = _run_arguments(trials, samples, DEFAULT_NOISE[plant] if noise is None else noise,
+                                            seed, workers)
     cps = _checkpoints(samples)
     t_start = time.perf_counter()
     own = executor is None
@@ -482,21 +513,8 @@ def compare(plant="arx", trials=20, samples=200, noise=None, seed=0, executor=No
     results = [None] * trials
     if progress is not None:
         progress(0, trials, "trials")  # the rate (and time left) counts from here, after the warm-up
-    try:
-        futs = {executor.submit(run_trial, plant, samples, noise, seed, i, cps): i for i in range(trials)}
-        for n_done, fut in enumerate(as_completed(futs), 1):
-            results[futs[fut]] = fut.result()
-            if progress is not None:
-                progress(n_done, trials, f"trial {futs[fut]}")
-    except BaseException:
-        if own:  # stop at once: cancel the trials not started, end our running workers
-            procs = list((getattr(executor, "_processes", None) or {}).values())  # shutdown() forgets them
-            executor.shutdown(wait=False, cancel_futures=True)
-            for proc in procs:
-                proc.terminate()
-        raise
-    if own:
-        executor.shutdown()
+    _run_trials(executor, own, results, progress,
+                lambda i: executor.submit(run_trial, plant, samples, noise, seed, i, cps))
     W = np.array([r["width_ratio"] for r in results], dtype=float)  # trials x checkpoints x n
     Wp = np.array([r["width_ratio_parallelotope"] for r in results], dtype=float)
     Wx = np.array([r["width_ratio_exact_polytope"] for r in results], dtype=float)
@@ -878,16 +896,8 @@ def compare_drift(plant="regression", drift=0.005, motion="walk", trials=10, sam
     delta = as_drift(drift, 4, "drift")
     if not delta.any():
         raise ValueError("drift must be positive in some entry (a zero drift is the constant-parameter compare)")
-    trials, samples = int(trials), int(samples)
-    if trials < 1 or samples < 2:
-        raise ValueError("trials must be >= 1 and samples >= 2")
-    noise = DRIFT_DEFAULT_NOISE[plant] if noise is None else float(noise)
-    if not (noise > 0 and math.isfinite(noise)):
-        raise ValueError(f"noise must be a positive finite number, got {noise}")
-    if int(seed) != seed or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed}")
-    if workers is not None and (int(workers) != workers or workers < 1):
-        raise ValueError(f"workers must be a positive integer, got {workers}")
+    trials, samples, noise = _run_arguments(trials, samples,
+                                            DRIFT_DEFAULT_NOISE[plant] if noise is None else noise, seed, workers)
     cps = _drift_checkpoints(samples)
     t_start = time.perf_counter()
     own = executor is None
@@ -897,22 +907,8 @@ def compare_drift(plant="regression", drift=0.005, motion="walk", trials=10, sam
     results = [None] * trials
     if progress is not None:
         progress(0, trials, "trials")
-    try:
-        futs = {executor.submit(run_drift_trial, plant, samples, noise, delta, motion, seed, i, cps): i
-                for i in range(trials)}
-        for n_done, fut in enumerate(as_completed(futs), 1):
-            results[futs[fut]] = fut.result()
-            if progress is not None:
-                progress(n_done, trials, f"trial {futs[fut]}")
-    except BaseException:
-        if own:
-            procs = list((getattr(executor, "_processes", None) or {}).values())
-            executor.shutdown(wait=False, cancel_futures=True)
-            for proc in procs:
-                proc.terminate()
-        raise
-    if own:
-        executor.shutdown()
+    _run_trials(executor, own, results, progress,
+                lambda i: executor.submit(run_drift_trial, plant, samples, noise, delta, motion, seed, i, cps))
     summary = {}
     for name in results[0]["methods"]:
         W = np.array([r["methods"][name]["width_ratio"] for r in results], dtype=float)  # trials x cps x n

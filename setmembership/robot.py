@@ -378,22 +378,28 @@ def _figures(out, results, metrics, payload_results=None):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for name, res in results.items():
-        axes[0].plot(res.t, 1e3 * np.linalg.norm(res.error, axis=1), label=name, lw=0.8)
-        if name != "true-parameter":
-            axes[1].plot(res.t, res.relative_parameter_error(), label=name, lw=0.8)
-    axes[0].set_ylabel("|q_d - q| (mrad)")
-    axes[0].set_yscale("log")
-    axes[1].set_ylabel("relative parameter error")
-    axes[1].set_xlabel("t (s)")
-    for ax in axes:
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="lower right", ncol=4, fontsize=8)
-    fig.suptitle(f"{metrics['robot']}: tracking error and parameter error ({metrics['scenario']})", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(os.path.join(out, "robot_tracking.png"), dpi=110)
-    plt.close(fig)
+    def tracking_figure(runs, title, path, ncol, log_parameter_error):
+        fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+        for name, res in runs.items():
+            axes[0].plot(res.t, 1e3 * np.linalg.norm(res.error, axis=1), label=name, lw=0.8)
+            if name != "true-parameter":
+                axes[1].plot(res.t, res.relative_parameter_error(), label=name, lw=0.8)
+        axes[0].set_ylabel("|q_d - q| (mrad)")
+        axes[0].set_yscale("log")
+        axes[1].set_ylabel("relative parameter error")
+        if log_parameter_error:
+            axes[1].set_yscale("log")
+        axes[1].set_xlabel("t (s)")
+        for ax in axes:
+            ax.grid(alpha=0.3)
+        axes[0].legend(loc="lower right", ncol=ncol, fontsize=8)
+        fig.suptitle(title, fontsize=9)
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, path), dpi=110)
+        plt.close(fig)
+
+    tracking_figure(results, f"{metrics['robot']}: tracking error and parameter error ({metrics['scenario']})",
+                    "robot_tracking.png", 4, False)
     fig, ax = plt.subplots(figsize=(8, 3.5))
     names = [m["controller"] for m in metrics["runs"] if m["controller"] != "true-parameter"]
     width = 0.8 / max(len(names), 1)
@@ -408,23 +414,8 @@ def _figures(out, results, metrics, payload_results=None):
     fig.savefig(os.path.join(out, "robot_falsifications.png"), dpi=110)
     plt.close(fig)
     if payload_results:
-        fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-        for name, res in payload_results.items():
-            axes[0].plot(res.t, 1e3 * np.linalg.norm(res.error, axis=1), label=name, lw=0.8)
-            if name != "true-parameter":
-                axes[1].plot(res.t, res.relative_parameter_error(), label=name, lw=0.8)
-        axes[0].set_ylabel("|q_d - q| (mrad)")
-        axes[0].set_yscale("log")
-        axes[1].set_ylabel("relative parameter error")
-        axes[1].set_yscale("log")
-        axes[1].set_xlabel("t (s)")
-        for ax in axes:
-            ax.grid(alpha=0.3)
-        axes[0].legend(loc="lower right", ncol=3, fontsize=8)
-        fig.suptitle(f"{metrics['robot']}: {metrics['payload']['scenario']}", fontsize=9)
-        fig.tight_layout()
-        fig.savefig(os.path.join(out, "robot_payload.png"), dpi=110)
-        plt.close(fig)
+        tracking_figure(payload_results, f"{metrics['robot']}: {metrics['payload']['scenario']}",
+                        "robot_payload.png", 3, True)
 
 
 def run_robot(name="ur5", out="results_robot", t_final=2.0, lp_t_final=0.6, figures=True, progress=None,
