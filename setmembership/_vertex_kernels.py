@@ -878,101 +878,15 @@ def vp_shift(V, inc, meta, A, b, alive, vmax, kind, delta, W, bnew, Vb, work, va
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def vp_shifted_box(V, inc, meta, A, b, alive, bnew, lower, upper, work):
-    r"""A box that contains the shifted polytope :math:`\{x : a_f^\top x \le b'_f\}` (LP duality); False if none.
-
-    For each axis and sign, the vertex :math:`v` of the old polytope that is
-    extreme along :math:`\pm e_j` is an LP optimum; on its ``n`` facets
-    :math:`F` the multipliers :math:`\lambda = A_F^{-\top}(\pm e_j) \ge 0` are
-    dual feasible for the shifted polytope too (same normals), so
-    :math:`\pm x_j = \lambda^\top A_F x \le \lambda^\top b'_F` over it. The
-    box is widened by ``1e-3`` of its width (plus rounding-level terms), so
-    that its faces are strictly outside. O(n (nv + n^3)).
-    """
-    n = V.shape[1]
-    nv = meta[0]
-    nw = inc.shape[1]
-    F = A.shape[0]
-    Mx = work[0:n * n].reshape((n, n))
-    r = work[n * n:n * n + n]
-    for j in range(n):
-        for sgn in (1.0, -1.0):
-            best = -math.inf
-            ib = -1
-            for i in range(nv):
-                t = sgn * V[i, j]
-                if t > best:
-                    best = t
-                    ib = i
-            if ib < 0:
-                return False
-            k = 0
-            mag = 0.0
-            # columns of Mx: the normals of the vertex's facets (Mx = A_F')
-            for w in range(nw):
-                word = inc[ib, w]
-                if word == _ZERO:
-                    continue
-                for bitpos in range(64):
-                    if (word >> np.uint64(bitpos)) & _ONE:
-                        f = w * 64 + bitpos
-                        if f >= F or not alive[f]:
-                            continue
-                        if k >= n:
-                            return False
-                        for q in range(n):
-                            Mx[q, k] = A[f, q]
-                        k += 1
-            if k != n:
-                return False
-            for q in range(n):
-                r[q] = sgn if q == j else 0.0
-            if not _solve_inplace(Mx, r, n):
-                return False
-            # r = lambda; the bound lambda' b'_F (facets visited in the same order)
-            k = 0
-            bound = 0.0
-            for w in range(nw):
-                word = inc[ib, w]
-                if word == _ZERO:
-                    continue
-                for bitpos in range(64):
-                    if (word >> np.uint64(bitpos)) & _ONE:
-                        f = w * 64 + bitpos
-                        if f >= F or not alive[f]:
-                            continue
-                        lam = r[k]
-                        if lam < 0.0:
-                            return False
-                        bound += lam * bnew[f]
-                        mag += abs(lam * bnew[f])
-                        k += 1
-            bound += 1e-12 * mag
-            if sgn > 0.0:
-                upper[j] = bound
-            else:
-                lower[j] = -bound
-    for j in range(n):
-        if not (lower[j] < upper[j]) or not (abs(lower[j]) < math.inf and abs(upper[j]) < math.inf):
-            return False
-        m = 1e-3 * (upper[j] - lower[j]) + 1e-9 * (abs(lower[j]) + abs(upper[j]))
-        lower[j] -= m
-        upper[j] += m
-    return True
-
-
-@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def vp_rebuild(V, inc, meta, A, b, alive, vmax, Af, bf, alivef, lower, upper, Vb, incb, s, idx, zw, work):
-    r"""The polytope :math:`\{x : a_f^\top x \le b_f,\ f \text{ alive in } (Af, bf)\}` by double description from a box.
+    r"""The polytope :math:`\{x : l \le x \le u,\ a_f^\top x \le b_f,\ f \text{ alive in } (Af, bf)\}` by double description.
 
     ``V, inc, meta, A, b, alive, vmax`` (all-zero arrays of the estimator's
-    capacity) receive the box ``lower <= x <= upper`` (which must contain the
-    polytope, e.g. from :func:`vp_shifted_box`), then each facet is applied by
-    :func:`cut` (facets it makes redundant, the box's faces first, are freed
-    and their slots reused). Returns :data:`UPDATED`; or :data:`REPAIR` when
-    a cut failed or a face of the box is still a facet at the end (the box did
-    not contain the polytope); or a FULL code. The other arrays are not
-    touched.
+    capacity) receive the box ``lower <= x <= upper``, then each facet is
+    applied by :func:`cut` (facets it makes redundant, the box's faces among
+    them, are freed and their slots reused; the faces that remain are facets of
+    the result). Returns :data:`UPDATED`; or :data:`REPAIR` when a cut failed;
+    or a FULL code. The other arrays are not touched.
     """
     n = V.shape[1]
     nw = inc.shape[1]
@@ -1019,21 +933,9 @@ def vp_rebuild(V, inc, meta, A, b, alive, vmax, Af, bf, alivef, lower, upper, Vb
             return code
         elif code != NO_INFORMATION:
             return REPAIR
-    # a face of the box still a facet (slots are reused: recognise it by its row)
-    for f in range(A.shape[0]):
-        if not alive[f]:
-            continue
-        for j in range(n):
-            if (A[f, j] == 1.0 and b[f] == upper[j]) or (A[f, j] == -1.0 and b[f] == -lower[j]):
-                box_row = True
-                for q in range(n):
-                    if q != j and A[f, q] != 0.0:
-                        box_row = False
-                if box_row:
-                    return REPAIR
     meta[0] = nv
     _vmax(V, nv, vmax)
     return UPDATED
 
 
-__all__ += ["vp_shifted_box", "vp_rebuild"]
+__all__ += ["vp_rebuild"]

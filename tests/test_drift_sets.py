@@ -437,7 +437,7 @@ def test_a_drift_step_past_the_exact_polytopes_cap_falls_back_soundly(monkeypatc
     est.update_batch(Phi, y, 0.1)
     V = est.vertices
     monkeypatch.setattr(vk, "vp_shift", lambda *args: vk.REPAIR)
-    monkeypatch.setattr(est, "_rebuild_dd", lambda bnew: vk.FULL_VERTICES)
+    monkeypatch.setattr(est, "_rebuild_dd", lambda bnew, lower, upper: vk.FULL_VERTICES)
     monkeypatch.setattr(est, "_rebuild", lambda A, b: vk.FULL_VERTICES)
     est._max_vertices = est._V.shape[0]  # no room to grow
     with pytest.warns(RuntimeWarning, match="max_vertices"):
@@ -448,3 +448,33 @@ def test_a_drift_step_past_the_exact_polytopes_cap_falls_back_soundly(monkeypatc
     for v in V:  # the old vertices plus any corner of the drift box
         for s in (-1.0, 1.0):
             assert est.contains(v + s * delta, tol=1e-9)
+
+
+@pytest.mark.parametrize("kind", ["box", "ellipsoid"])
+def test_exact_polytope_drift_step_keeps_the_interval_hull_of_the_sum(kind):
+    """A thin set and a drift much wider than it: shifted facets alone run ahead at the sharp
+    vertices; cut by the old hull grown by the drift's bounding box, the interval hull is the sum's
+    (for a box: old hull +/- delta exactly; for an ellipsoid: within it, and containing the sum)."""
+    rng = np.random.default_rng(4)
+    n = 3
+    est = ExactPolytopeEstimator.from_box(-5 * np.ones(n), 5 * np.ones(n), on_inconsistent="status")
+    Phi = rng.normal(size=(60, n))
+    est.update_batch(Phi, Phi @ np.zeros(n) + rng.uniform(-0.1, 0.1, 60), 0.1)
+    lo, hi = est.interval_hull()
+    V = est.vertices
+    dbar = np.array([0.1, 0.05, 0.2])
+    drift = dbar if kind == "box" else Ellipsoid(np.zeros(n), np.diag(dbar ** 2))
+    assert est.predict(drift) == Status.UPDATED
+    lo2, hi2 = est.interval_hull()
+    tol = 1e-8 * (1 + np.abs(lo) + np.abs(hi))
+    assert (lo2 >= lo - dbar - tol).all() and (hi2 <= hi + dbar + tol).all()
+    # the sum's extremes along the axes are inside: every old vertex moved by the drift set's axis extremes
+    for v in V:
+        for j in range(n):
+            for s in (-1.0, 1.0):
+                d = np.zeros(n)
+                d[j] = s * dbar[j]
+                assert est.contains(v + d, tol=1e-9)
+    if kind == "box":
+        np.testing.assert_allclose(lo2, lo - dbar, atol=1e-7)
+        np.testing.assert_allclose(hi2, hi + dbar, atol=1e-7)

@@ -130,16 +130,16 @@ class ExactPolytopeEstimator(_RecursiveSet):
     inside the facets it is not on, after the move) the vertices move in place
     in a numba kernel, :func:`setmembership._vertex_kernels.vp_shift`
     (O(nv (n^3 + n F))). Otherwise the description is rebuilt
-    (:attr:`n_rebuilds` counts these): a box that contains the shifted
-    polytope, from LP duality at the old extreme vertices, is cut by every
-    shifted facet by the double-description step, in numba
-    (:func:`~setmembership._vertex_kernels.vp_shifted_box`,
-    :func:`~setmembership._vertex_kernels.vp_rebuild`); qhull's half-space
-    intersection only if that fails. The complexity cap applies as for a cut
-    (the fall-back parallelotope starts from the interval hull before the
-    step and takes the step itself). Sharp vertices move further than the
-    drift (by :math:`h/\sin` of half their angle), so the bound is looser than
-    the exact sum where the set is thin.
+    (:attr:`n_rebuilds` counts these) by the double-description step, in
+    numba (:func:`~setmembership._vertex_kernels.vp_rebuild`); qhull's
+    half-space intersection only if that fails. Sharp vertices move further
+    than the drift (by :math:`h/\sin` of half their angle), so the shifted
+    facets alone would be loose where the set is thin; the result is therefore
+    also cut by the old interval hull grown by the drift set's bounding box
+    (it contains the exact sum too): in the rebuild it is the starting box,
+    after an in-place move its ``n`` axis strips are applied as data would be.
+    The complexity cap applies as for a cut (the fall-back parallelotope
+    starts from the interval hull before the step and takes the step itself).
 
     Examples
     --------
@@ -617,17 +617,26 @@ class ExactPolytopeEstimator(_RecursiveSet):
         if self._par is not None:
             return self._par._k_predict(ds)
         kind, delta, W = _drift_arrays(ds, self._n)
+        # the old interval hull grown by the drift set's bounding box contains the exact sum too:
+        # it trims what the shifted facets leave at sharp vertices (see _clip_to_box)
+        lower, upper = self._hull()
+        dbar = ds.box()
+        lower, upper = lower - dbar, upper + dbar
         bnew = np.empty_like(self._b)
         code = vk.vp_shift(self._V, self._inc, self._meta, self._A, self._b, self._alive, self._vmax, kind, delta,
                            W, bnew, self._Vb, self._work, self._neg)
         if code != vk.REPAIR:
+            if code == kernels.UPDATED:
+                self._clip_to_box(lower, upper)
             return code
         self.n_rebuilds += 1
-        code = self._rebuild_dd(bnew)
+        code = self._rebuild_dd(bnew, lower, upper)
         if code == kernels.UPDATED:
             return code
         keep = self._alive.astype(bool)
-        A, b = self._A[keep].copy(), bnew[keep]
+        eye = np.eye(self._n)
+        A = np.vstack([self._A[keep], eye, -eye])
+        b = np.concatenate([bnew[keep], upper, -lower])
         while True:
             code = self._rebuild(A, b)
             if code not in _FULL:
@@ -642,18 +651,41 @@ class ExactPolytopeEstimator(_RecursiveSet):
             return self._par._k_predict(ds)
         return code
 
-    def _rebuild_dd(self, bnew):
-        """The shifted polytope by double description (numba) from a box that contains it; a status code.
+    def _clip_to_box(self, lower, upper):
+        """Cut the shifted set by the box ``[lower, upper]``, which contains the exact sum (not counted as data).
 
-        :func:`~setmembership._vertex_kernels.vp_shifted_box` bounds it by LP duality at the
-        old extreme vertices, :func:`~setmembership._vertex_kernels.vp_rebuild` cuts that box
-        by every shifted facet. ``REPAIR`` (or a FULL code): not done, the state unchanged.
+        Shifting every facet by the drift set's support is sound but loose where
+        facets meet at a sharp angle: a thin set grows along its long vertices
+        far beyond the sum. The old interval hull grown by the drift set's
+        bounding box also contains the sum (``x + d`` with ``x`` in the old set
+        and ``d`` in the drift set), so each of its ``n`` axis strips is applied
+        as a strip of data would be (a cut only where it removes something). A
+        strip that cannot be applied (no room, or unresolved) is left out: the
+        set without it is still sound.
         """
         n = self._n
-        lower, upper = np.empty(n), np.empty(n)
-        if not vk.vp_shifted_box(self._V, self._inc, self._meta, self._A, self._b, self._alive, bnew, lower, upper,
-                                 self._work):
-            return vk.REPAIR
+        phi = np.zeros(n)
+        for j in range(n):
+            phi[:] = 0.0
+            phi[j] = 1.0
+            y, half = 0.5 * lower[j] + 0.5 * upper[j], 0.5 * upper[j] - 0.5 * lower[j]
+            if not (half > 0.0 and np.isfinite(y) and np.isfinite(half)):
+                continue
+            while True:
+                code = self._kernel_one(phi, y, half)
+                if code == vk.REPAIR:
+                    code = self._repair(phi, y, half)
+                if code not in _FULL or not self._grow(code):
+                    break
+
+    def _rebuild_dd(self, bnew, lower, upper):
+        """The shifted polytope within the box ``[lower, upper]`` by double description (numba); a status code.
+
+        The box (the old interval hull grown by the drift set's bounding box)
+        contains the exact sum; :func:`~setmembership._vertex_kernels.vp_rebuild`
+        cuts it by every shifted facet. ``REPAIR`` (or a FULL code): not done,
+        the state unchanged.
+        """
         V, inc = np.zeros_like(self._V), np.zeros_like(self._inc)
         A, b, alive = np.zeros_like(self._A), np.zeros_like(self._b), np.zeros_like(self._alive)
         meta, vmax = self._meta.copy(), np.empty_like(self._vmax)
