@@ -338,7 +338,6 @@ def run_trial(plant, samples, noise, seed, trial, checkpoints, projection_dims=(
 
 
 def _trial(plant, samples, noise, seed, trial, checkpoints, projection_dims):
-    from scipy.spatial import ConvexHull
 
     from .estimators.ellipsoid import EllipsoidEstimator
     from .estimators.exact_polytope import ExactPolytopeEstimator
@@ -401,15 +400,12 @@ def _trial(plant, samples, noise, seed, trial, checkpoints, projection_dims):
         "lp_centre_s": t_lp, "exact_centre_s": t_exact_centre, "projection": None,
     }
     if trial == 0 and projection_dims:
-        V = par.vertices()
         proj = []
         for d in projection_dims:
             d = list(d)
-            pts = V[:, d]
-            hull = ConvexHull(pts)  # 2-D: vertices in counter-clockwise order
             proj.append({"dims": d, "samples": int(samples),
                          "ellipse": ell.ellipsoid().project(d).boundary(120).tolist(),
-                         "parallelotope": pts[hull.vertices].tolist(),  # a zonogon (<= 2n vertices)
+                         "parallelotope": par.shadow(d).tolist(),
                          "polygon": P.project(d).boundary(200).tolist(),
                          "truth": theta[d].tolist()})
         out["projection"] = proj

@@ -573,12 +573,14 @@ def run_metrics(spec, res, extra):
 
 
 def set_snapshots(res, interval=1, instants=(5, 30, 495), dims=((0, 1), (2, 3)), dbar=(2.0, 4.0)):
-    """Ellipsoid and exact polytope on the same data, projected to 2-D at a few instants.
+    """Ellipsoid, parallelotope and exact polytope on the same data, projected to 2-D at a few instants.
 
     The strips of one load interval of ``res`` (from the reset at its start) are
     fed to an :class:`~setmembership.estimators.ellipsoid.EllipsoidEstimator`
     (started as the controller restarts it: the smallest ball centred at the
-    parameter in the loop that contains the prior box) and to a
+    parameter in the loop that contains the prior box), to a
+    :class:`~setmembership.estimators.parallelotope.ParallelotopeEstimator`
+    (from the prior box) and to a
     :class:`~setmembership.estimators.polytope.PolytopeEstimator`; after
     ``instants`` samples both sets are projected onto ``dims``.
 
@@ -597,12 +599,13 @@ def set_snapshots(res, interval=1, instants=(5, 30, 495), dims=((0, 1), (2, 3)),
     -------
     list of dict
         ``time``, ``samples``, ``dims``, ``ellipse`` (boundary, (m, 2)),
-        ``polygon`` (vertices, (p, 2)), ``truth``, ``ell_centre``, ``lp_centre``,
+        ``polygon`` (vertices, (p, 2)), ``parallelotope`` (vertices, (q, 2)), ``truth``, ``ell_centre``, ``lp_centre``,
         ``volume_ratio`` (4-D, ellipsoid / polytope; None when not computable).
     """
     from .control import physical_prior
     from .estimators.base import prior_ball
     from .estimators.ellipsoid import EllipsoidEstimator
+    from .estimators.parallelotope import ParallelotopeEstimator
     from .estimators.polytope import PolytopeEstimator
     from .plants.two_link import TwoLinkArm
     from .sets import Box, Polytope
@@ -615,6 +618,7 @@ def set_snapshots(res, interval=1, instants=(5, 30, 495), dims=((0, 1), (2, 3)),
         return []
     ell = EllipsoidEstimator(*prior_ball(lo, up, res.theta[a]), on_inconsistent="status")
     poly = PolytopeEstimator(Box(lo, up), on_inconsistent="status")
+    par = ParallelotopeEstimator.from_box(lo, up, on_inconsistent="status")
     Phi, y = TwoLinkArm().record(res.q[a:b], res.qd[a:b], res.qdd[a:b], res.torque_data[a:b])
     bounds = np.tile(np.asarray(dbar, dtype=float), b - a)
     out, fed = [], 0
@@ -623,6 +627,7 @@ def set_snapshots(res, interval=1, instants=(5, 30, 495), dims=((0, 1), (2, 3)),
         rows = slice(2 * fed, 2 * k)
         ell.update_batch(Phi[rows], y[rows], bounds[rows])
         poly.update_batch(Phi[rows], y[rows], bounds[rows])
+        par.update_batch(Phi[rows], y[rows], bounds[rows])
         fed = k
         # the ellipsoid contains the exact set: strips containing it are redundant (the set is
         # unchanged; this only makes the projection LPs smaller)
@@ -638,7 +643,8 @@ def set_snapshots(res, interval=1, instants=(5, 30, 495), dims=((0, 1), (2, 3)),
             d = list(d)
             out.append({"time": float(res.t[a + k - 1]), "samples": k, "dims": d,
                         "ellipse": ell.ellipsoid().project(d).boundary(120),
-                        "polygon": P.project(d).boundary(200), "truth": truth[d], "ell_centre": ell.center[d],
+                        "polygon": P.project(d).boundary(200), "parallelotope": par.shadow(d),
+                        "truth": truth[d], "ell_centre": ell.center[d],
                         "lp_centre": lp_c[d], "volume_ratio": vr})
     return out
 

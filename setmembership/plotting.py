@@ -271,14 +271,14 @@ def fig6_falsifications(runs, path):
 
 
 def sets_projections(snapshots, path):
-    """Ellipsoid vs polytope: 2-D projections of both sets at a few instants.
+    """Ellipsoid and parallelotope vs the exact polytope: 2-D projections at a few instants.
 
     Parameters
     ----------
     snapshots : list of dict
         From :func:`setmembership.paper.set_snapshots`: ``time``, ``samples``,
         ``dims``, ``ellipse`` (boundary points), ``polygon`` (vertices),
-        ``truth`` (2,), ``ell_centre``, ``lp_centre``.
+        ``parallelotope`` (vertices, optional), ``truth`` (2,), ``ell_centre``, ``lp_centre``.
     path : str
 
     Returns
@@ -295,6 +295,10 @@ def sets_projections(snapshots, path):
         ax = axes[dims_all.index(tuple(s["dims"])), times.index(s["time"])]
         e, p = np.asarray(s["ellipse"]), np.asarray(s["polygon"])
         ax.plot(e[:, 0], e[:, 1], color="tab:blue", lw=1.2, label="ellipsoid (shadow)")
+        if s.get("parallelotope") is not None:
+            q = np.asarray(s["parallelotope"])
+            qc = np.vstack([q, q[:1]])
+            ax.plot(qc[:, 0], qc[:, 1], color="tab:green", lw=1.2, ls="--", label="parallelotope (shadow)")
         pc = np.vstack([p, p[:1]])
         ax.fill(pc[:, 0], pc[:, 1], color="tab:orange", alpha=0.35, label="exact polytope (shadow)")
         ax.plot(pc[:, 0], pc[:, 1], color="tab:orange", lw=1.0)
@@ -316,9 +320,10 @@ def sets_projections(snapshots, path):
         ax.set_ylim(lo[1], hi[1])
     # one legend below the panels: inside, it covered the sets
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, fontsize=8, ncol=5, loc="lower center")
-    fig.suptitle("Ellipsoid vs exact polytope on the same data (heavy-load interval after the reset at 0.5 s)\n"
-                 "each panel is zoomed on the polytope: the ellipsoid may extend beyond it", fontsize=10)
+    fig.legend(handles, labels, fontsize=8, ncol=6, loc="lower center")
+    fig.suptitle("Ellipsoid and parallelotope vs the exact polytope on the same data (heavy-load interval after "
+                 "the reset at 0.5 s)\neach panel is zoomed on the polytope: the outer bounds may extend beyond it",
+                 fontsize=10)
     fig.tight_layout(rect=(0, 0.05, 1, 1))
     return _save(fig, path)
 

@@ -190,3 +190,22 @@ def test_the_drift_option_runs_per_sample_in_the_compiled_rows_loop():
     np.testing.assert_array_equal(a.bounds[0], b.bounds[0])
     np.testing.assert_array_equal(a.bounds[1], b.bounds[1])
     assert a.counts == b.counts
+
+
+def test_shadow_is_the_convex_hull_of_the_projected_vertices():
+    from scipy.spatial import ConvexHull
+
+    rng = np.random.default_rng(7)
+    est = ParallelotopeEstimator.from_box(-np.ones(4), np.ones(4))
+    Phi = rng.normal(size=(40, 4))
+    est.update_batch(Phi, Phi @ np.full(4, 0.2) + rng.uniform(-0.1, 0.1, 40), 0.1)
+    q = est.shadow((1, 3))
+    pts = est.vertices()[:, [1, 3]]
+    assert q.shape[1] == 2 and 4 <= q.shape[0] <= 8  # a zonogon of at most 2n vertices
+    np.testing.assert_allclose(ConvexHull(q).volume, ConvexHull(pts).volume, rtol=1e-12)
+    # counter-clockwise: positive signed area
+    x, y = q[:, 0], q[:, 1]
+    assert 0.5 * (x @ np.roll(y, -1) - y @ np.roll(x, -1)) > 0
+    for bad in [(0,), (1, 1), (0, 4), (-1, 2)]:
+        with pytest.raises(ValueError, match="dims"):
+            est.shadow(bad)

@@ -625,6 +625,26 @@ class ParallelotopeEstimator(_RecursiveSet):
         signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * self._n, indexing="ij")).reshape(self._n, -1).T
         return c + signs @ T.T
 
+    def shadow(self, dims):
+        """The projection onto two coordinates: its vertices, counter-clockwise (a zonogon, at most ``2n``).
+
+        Parameters
+        ----------
+        dims : sequence of two int
+            The coordinates (e.g. ``(0, 1)``).
+
+        Returns
+        -------
+        ndarray (m, 2)
+        """
+        from scipy.spatial import ConvexHull
+
+        d = [int(i) for i in dims]
+        if len(d) != 2 or len(set(d)) != 2 or not all(0 <= i < self._n for i in d):
+            raise ValueError(f"dims must be two different coordinates in [0, {self._n}), got {dims!r}")
+        pts = self.vertices()[:, d]
+        return pts[ConvexHull(pts).vertices]  # 2-D: counter-clockwise
+
     def log_volume(self):
         r"""Natural logarithm of the volume, :math:`\sum_k \log(h_k - l_k) - \log|\det R|`."""
         R, lo, hi = self._views()[:3]
