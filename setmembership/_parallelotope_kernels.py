@@ -36,7 +36,7 @@ so the best of the ``n + 1`` candidates (keep, or replace one strip) is the
 :math:`R^{-1}` changes by a rank-one term (Sherman-Morrison):
 column :math:`j` of ``M`` becomes :math:`m_j/a_j`, column :math:`k \ne j`
 :math:`m_k - m_j a_k/a_j`: O(n^2). Every ``n`` updates ``M`` is formed again
-from ``R`` (Gauss-Jordan with partial pivoting, O(n^3)), so that it does not
+from ``R`` (Gaussian elimination with partial pivoting, O(n^3)), so that it does not
 drift.
 
 Conventions as in :mod:`setmembership.kernels`: explicit loops, no
@@ -49,7 +49,8 @@ import math
 import numba
 
 from . import config
-from .kernels import INCONSISTENT, INVALID_INPUT, NO_INFORMATION, UNRESOLVED, UPDATED, _check_rows
+from .kernels import (INCONSISTENT, INVALID_INPUT, NO_INFORMATION, UNRESOLVED, UPDATED, _check_rows,
+                      _solve_in_place)
 
 __all__ = ["workspace_size", "state_size", "par_extent", "par_update", "par_update_rows", "par_refresh",
            "par_set_box", "par_predict", "par_predict_box", "par_predict_ellipsoid", "par_update_rows_drift",
@@ -165,7 +166,7 @@ def par_extent(R, lo, hi, M, H, phi, a):
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def par_refresh(R, M, work):
-    """Form ``M`` = :math:`R^{-1}` again (Gauss-Jordan, partial pivoting); False if ``R`` is singular.
+    """Form ``M`` = :math:`R^{-1}` again (Gaussian elimination, partial pivoting); False if ``R`` is singular.
 
     ``work`` needs ``2 n^2`` entries; ``M`` is written only on success.
     """
@@ -176,38 +177,8 @@ def par_refresh(R, M, work):
         for j in range(n):
             A[i, j] = R[i, j]
             B[i, j] = 1.0 if i == j else 0.0
-    for col in range(n):
-        piv = col
-        best = abs(A[col, col])
-        for i in range(col + 1, n):
-            if abs(A[i, col]) > best:
-                best = abs(A[i, col])
-                piv = i
-        if not best > 0.0:
-            return False
-        if piv != col:
-            for j in range(n):
-                t = A[col, j]
-                A[col, j] = A[piv, j]
-                A[piv, j] = t
-                t = B[col, j]
-                B[col, j] = B[piv, j]
-                B[piv, j] = t
-        inv = 1.0 / A[col, col]
-        for j in range(n):
-            A[col, j] *= inv
-            B[col, j] *= inv
-        for i in range(n):
-            if i != col:
-                f = A[i, col]
-                if f != 0.0:
-                    for j in range(n):
-                        A[i, j] -= f * A[col, j]
-                        B[i, j] -= f * B[col, j]
-    for i in range(n):
-        for j in range(n):
-            if not abs(B[i, j]) < math.inf:
-                return False
+    if not _solve_in_place(A, B, n):
+        return False
     for i in range(n):
         for j in range(n):
             M[i, j] = B[i, j]

@@ -62,7 +62,7 @@ import numba
 import numpy as np
 
 from . import config
-from ._vertex_kernels import _solve_inplace
+from .kernels import _solve_in_place
 
 __all__ = [
     "OPTIMAL",
@@ -219,7 +219,7 @@ def active_set_lp(G, h, c, z, basis, inb, lam, d, work, max_iter):
                     for j in range(p):
                         t += G[basis[k], j] * c[j]
                     lam[k] = t
-                if nb > 0 and not _solve_inplace(M, lam, nb):
+                if nb > 0 and not _solve_in_place(M, lam[:nb].reshape((nb, 1)), nb):
                     return NUMERICAL, nb, it
                 q = _leaving(lam, nb, basis, bland)
                 if q < 0:
@@ -235,7 +235,7 @@ def active_set_lp(G, h, c, z, basis, inb, lam, d, work, max_iter):
                 for j in range(p):
                     M[j, k] = G[basis[k], j]
                 lam[k] = c[k]
-            if not _solve_inplace(M, lam, p):
+            if not _solve_in_place(M, lam[:p].reshape((p, 1)), p):
                 return NUMERICAL, nb, it
             q = _leaving(lam, p, basis, bland)
             if q < 0:
@@ -245,7 +245,7 @@ def active_set_lp(G, h, c, z, basis, inb, lam, d, work, max_iter):
                 for j in range(p):
                     M[k, j] = G[basis[k], j]
                 d[k] = -1.0 if k == q else 0.0
-            if not _solve_inplace(M, d, p):
+            if not _solve_in_place(M, d[:p].reshape((p, 1)), p):
                 return NUMERICAL, nb, it
         row, alpha = _ratio_test(G, h, z, d, inb, m, p, bland)
         if row < 0:
@@ -295,7 +295,7 @@ def _vertex(G, h, basis, z, work):
         for j in range(p):
             M[k, j] = G[basis[k], j]
         r[k] = h[basis[k]]
-    if not _solve_inplace(M, r, p):
+    if not _solve_in_place(M, r[:p].reshape((p, 1)), p):
         return False
     for j in range(p):
         z[j] = r[j]

@@ -66,7 +66,8 @@ from numba.cpython.unsafe.numbers import trailing_zeros
 from numba.extending import intrinsic
 
 from . import config
-from .kernels import INCONSISTENT, INVALID_INPUT, NO_INFORMATION, UNRESOLVED, UPDATED, _check_rows
+from .kernels import (INCONSISTENT, INVALID_INPUT, NO_INFORMATION, UNRESOLVED, UPDATED, _check_rows,
+                      _solve_in_place)
 
 __all__ = ["FULL_VERTICES", "FULL_FACETS", "REPAIR", "cut", "screen", "vp_update", "vp_update_rows", "set_box",
            "VERTEX_RTOL", "INCONSISTENT_RTOL", "HULL_RTOL"]
@@ -131,42 +132,6 @@ def _bit(f):
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _solve_inplace(Mx, r, n):
-    # Gaussian elimination with partial pivoting on Mx (n x n), r (n): r <- Mx^-1 r; False if singular
-    for col in range(n):
-        piv = col
-        best = abs(Mx[col, col])
-        for i in range(col + 1, n):
-            if abs(Mx[i, col]) > best:
-                best = abs(Mx[i, col])
-                piv = i
-        if not best > 0.0:
-            return False
-        if piv != col:
-            for j in range(n):
-                t = Mx[col, j]
-                Mx[col, j] = Mx[piv, j]
-                Mx[piv, j] = t
-            t = r[col]
-            r[col] = r[piv]
-            r[piv] = t
-        for i in range(col + 1, n):
-            f = Mx[i, col] / Mx[col, col]
-            if f != 0.0:
-                for j in range(col, n):
-                    Mx[i, j] -= f * Mx[col, j]
-                r[i] -= f * r[col]
-    for i in range(n - 1, -1, -1):
-        s = r[i]
-        for j in range(i + 1, n):
-            s -= Mx[i, j] * r[j]
-        r[i] = s / Mx[i, i]
-        if not abs(r[i]) < math.inf:
-            return False
-    return True
-
-
-@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _refine(x, incx, A, b, n, work):
     # one Newton step on the n facets of a simple vertex: x += A_F^-1 (b_F - A_F x); not taken
     # when every residual is within the rounding of its own evaluation (4 u (|b_f| + |a_f|'|x|)):
@@ -195,7 +160,7 @@ def _refine(x, incx, A, b, n, work):
             k += 1
     if k != n or settled:
         return
-    if _solve_inplace(Mx, r, n):
+    if _solve_in_place(Mx, r[:n].reshape((n, 1)), n):
         for j in range(n):
             x[j] += r[j]
 
@@ -841,7 +806,7 @@ def vp_shift(V, inc, meta, A, b, alive, vmax, kind, delta, W, bnew, Vb, work, va
                     k += 1
         if k != n:
             return REPAIR
-        if not _solve_inplace(Mx, r, n):
+        if not _solve_in_place(Mx, r[:n].reshape((n, 1)), n):
             return REPAIR
         for j in range(n):
             Vb[i, j] = V[i, j] + r[j]

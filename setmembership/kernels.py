@@ -723,6 +723,50 @@ def ud_update(center, ud, aux, phi, y, bound, method, tighten, inflation, work):
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _solve_in_place(A, B, n):
+    """``B <- A^{-1} B`` by Gaussian elimination with partial pivoting (``A`` (n, n) overwritten, ``B`` (n, k)).
+
+    The small dense solve of the vertex and parallelotope kernels (no allocation).
+    Returns False when ``A`` is singular or a result is not finite.
+    """
+    k = B.shape[1]
+    for col in range(n):
+        piv = col
+        best = abs(A[col, col])
+        for i in range(col + 1, n):
+            if abs(A[i, col]) > best:
+                best = abs(A[i, col])
+                piv = i
+        if not best > 0.0:
+            return False
+        if piv != col:
+            for j in range(n):
+                t = A[col, j]
+                A[col, j] = A[piv, j]
+                A[piv, j] = t
+            for c in range(k):
+                t = B[col, c]
+                B[col, c] = B[piv, c]
+                B[piv, c] = t
+        for i in range(col + 1, n):
+            f = A[i, col] / A[col, col]
+            if f != 0.0:
+                for j in range(col, n):
+                    A[i, j] -= f * A[col, j]
+                for c in range(k):
+                    B[i, c] -= f * B[col, c]
+    for c in range(k):
+        for i in range(n - 1, -1, -1):
+            s = B[i, c]
+            for j in range(i + 1, n):
+                s -= A[i, j] * B[j, c]
+            B[i, c] = s / A[i, i]
+            if not abs(B[i, c]) < math.inf:
+                return False
+    return True
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _check_rows(Phi, y, bounds, statuses):
     # -1 when every row is finite with a positive finite bound, else the first bad row
     n = Phi.shape[1]
