@@ -50,6 +50,7 @@ metrics have ``null`` for the intervals not simulated); the report says so.
 """
 
 import json
+from dataclasses import dataclass
 import math
 import os
 import time
@@ -71,6 +72,8 @@ __all__ = [
     "run_specs",
     "run_one",
     "run_metrics",
+    "Claim",
+    "CLAIM_RULES",
     "evaluate_claims",
     "render_report",
     "claims_table",
@@ -686,29 +689,39 @@ def _worst(r, key):
     return max(v) if v else None
 
 
-def evaluate_claims(runs):
-    """Each claim of the paper (its simulation section) with a verdict computed from ``runs``.
+@dataclass(frozen=True)
+class Claim:
+    """One claim of the paper and its verdict, computed from the runs' metrics.
 
-    Parameters
+    Attributes
     ----------
-    runs : list of dict
-        Entries of :func:`run_metrics`.
-
-    Returns
-    -------
-    list of dict
-        ``claim``, ``paper`` (what the paper says), ``measured`` (text with our
-        numbers), ``verdict`` (``"reproduced"``, ``"partly"``, ``"not reproduced"``,
-        ``"not measured"``) and ``why`` (plain words).
+    claim : str
+        The claim, as the paper makes it (or as this library adds it).
+    paper : str
+        What the paper says (the figure or number).
+    measured : str
+        Our numbers, in words.
+    verdict : str
+        ``"reproduced"``, ``"partly"``, ``"not reproduced"`` or ``"not measured"``.
+    why : str
+        The reason for the verdict, in plain words.
     """
-    out = []
-    conv = config.REPRODUCE_CONVERGED_REL_ERROR
-    slug = config.REPRODUCE_SLUGGISH_REL_ERROR
 
-    def add(claim, paper, measured, verdict, why):
-        out.append({"claim": claim, "paper": paper, "measured": measured, "verdict": verdict, "why": why})
+    claim: str
+    paper: str
+    measured: str
+    verdict: str
+    why: str
 
-    # --- Fig. 4 ordering of the tracking errors
+    def as_dict(self):
+        """The claim as the plain dict stored in ``metrics.json``."""
+        return {"claim": self.claim, "paper": self.paper, "measured": self.measured, "verdict": self.verdict,
+                "why": self.why}
+
+
+def _claim_fig4_tracking_order(runs):
+    """Fig. 4: the ordering of the tracking errors."""
+    # Fig. 4 ordering of the tracking errors
     order = [("unfalsified", "lp", None), ("unfalsified", "lp", 20), ("unfalsified", "lp", 5),
              ("slotine-li", None, None), ("slotine-li", None, 20)]
     names = ["LP ideal", "LP 20 Hz", "LP 5 Hz", "SL ideal", "SL 20 Hz"]
@@ -745,11 +758,14 @@ def evaluate_claims(runs):
                     why += (f" (the 5 Hz run's largest error, {math.degrees(seg[worst]):.1f} deg, is in interval "
                             f"{worst}, just after a {'heavy-to-light' if worst % 2 == 0 else 'light-to-heavy'} "
                             "switch)")
-    add("Fig. 4: smallest tracking errors for unfalsified (ideal < 20 Hz < 5 Hz), then Slotine-Li (ideal, 20 Hz)",
+    return Claim("Fig. 4: smallest tracking errors for unfalsified (ideal < 20 Hz < 5 Hz), then Slotine-Li (ideal, 20 Hz)",
         "ordering as stated", measured, verdict,
         why + "; measured after the 1 s start-up transient, applied torque data")
+    return None
 
-    # --- torques not larger
+def _claim_fig4_torques_not_larger(runs):
+    """Fig. 4: the unfalsified peak torques are not larger than Slotine-Li's."""
+    # torques not larger
     pairs, bigger, rows = [], 0, []
     for hz in (None, 20):
         u = _find(runs, "unfalsified", "lp", hz)
@@ -768,10 +784,14 @@ def evaluate_claims(runs):
         verdict, why = "partly", f"{bigger} of {len(pairs)} joint/actuator pairs have a larger unfalsified peak"
     else:
         verdict, why = "not reproduced", "the unfalsified peak torques are larger"
-    add("Fig. 4: the unfalsified controller does it without larger torques", "not larger",
+    return Claim("Fig. 4: the unfalsified controller does it without larger torques", "not larger",
         "peak commanded torque joint 1/2: " + "; ".join(rows), verdict, why)
+    return None
 
-    # --- Fig. 5 crisp square waves for all actuators
+def _claim_fig5_square_waves(runs):
+    """Fig. 5: the unfalsified estimates converge in every interval, for every actuator."""
+    # Fig. 5 crisp square waves for all actuators
+    conv = config.REPRODUCE_CONVERGED_REL_ERROR
     rows, ok_act, settle_all = [], 0, []
     n_act = 0
     for hz in _ACTUATORS:
@@ -799,10 +819,14 @@ def evaluate_claims(runs):
         verdict, why = "partly", f"{ok_act} of {n_act} actuators converge in every interval"
     else:
         verdict, why = "not reproduced", "no actuator converges in every interval"
-    add("Fig. 5: unfalsified estimates follow the true parameters as crisp square waves, the same for all actuators",
+    return Claim("Fig. 5: unfalsified estimates follow the true parameters as crisp square waves, the same for all actuators",
         "crisp square waves", measured, verdict, why)
+    return None
 
-    # --- Slotine-Li sluggish
+def _claim_fig5_slotine_li_sluggish(runs):
+    """Fig. 5: Slotine-Li never reaches the true parameters."""
+    # Slotine-Li sluggish
+    slug = config.REPRODUCE_SLUGGISH_REL_ERROR
     rows, all_slow, n = [], True, 0
     for hz in (None, 20):
         r = _find(runs, "slotine-li", None, hz)
@@ -821,10 +845,13 @@ def evaluate_claims(runs):
                                       "its gradient adaptation is far slower than the 0.5 s load switches")
     else:
         verdict, why = "not reproduced", f"Slotine-Li gets within {100 * slug:g} % in some interval"
-    add("Fig. 5: Slotine-Li estimates are sluggish and never reach the true parameters", "never reach",
+    return Claim("Fig. 5: Slotine-Li estimates are sluggish and never reach the true parameters", "never reach",
         "end-of-interval parameter error: " + ", ".join(rows), verdict, why)
+    return None
 
-    # --- Fig. 6 falsifications per interval
+def _claim_fig6_falsifications(runs):
+    """Fig. 6: 6-18 LP solves per load interval."""
+    # Fig. 6 falsifications per interval
     lo_f, hi_f = PAPER["falsifications_per_interval"]
     rows, inside, total, outside, out_idx = [], 0, 0, [], []
     for hz in _ACTUATORS:
@@ -853,10 +880,13 @@ def evaluate_claims(runs):
         why = (f"{inside} of {total} intervals are in {lo_f}-{hi_f}; outside: " + "; ".join(outside)
                + f" ({light_after_heavy} of {n_out} are light-load intervals after a heavy one; interval 0 is "
                "the start, odd intervals carry the heavy load)")
-    add("Fig. 6: 6-18 falsifications (LP solves) per 0.5 s interval", f"{lo_f}-{hi_f}",
+    return Claim("Fig. 6: 6-18 falsifications (LP solves) per 0.5 s interval", f"{lo_f}-{hi_f}",
         "LP centre, applied torque: " + "; ".join(rows), verdict, why)
+    return None
 
-    # --- Fig. 6 computing load
+def _claim_fig6_computing_load(runs):
+    """Fig. 6: the computing load in kflop per ms."""
+    # Fig. 6 computing load
     lp = [r for r in (_find(runs, "unfalsified", "lp", hz) for hz in _ACTUATORS) if r and r["kflop_per_ms"] is not None]
     el = [r for r in (_find(runs, "unfalsified", "ellipsoid", hz) for hz in _ACTUATORS)
           if r and r["kflop_per_ms"] is not None]
@@ -880,21 +910,28 @@ def evaluate_claims(runs):
                                               "HiGHS counts no flops (ours is an estimate from iterations and LP size)")
     else:
         measured, verdict, why = "n/a", "not measured", "LP runs missing"
-    add("Fig. 6: average load about 0.8 kflop per ms of simulated time", f"{target} kflop/ms", measured,
+    return Claim("Fig. 6: average load about 0.8 kflop per ms of simulated time", f"{target} kflop/ms", measured,
         verdict, why)
+    return None
 
-    # --- Slotine-Li unstable at 5 Hz
+def _claim_slotine_li_unstable_5hz(runs):
+    """Slotine-Li with the 5 Hz actuator blows up."""
+    # Slotine-Li unstable at 5 Hz
     r = _find(runs, "slotine-li", None, 5)
     if r is None:
-        add("Slotine-Li with the 5 Hz actuator is unstable", "unstable", "n/a", "not measured", "run missing")
+        return Claim("Slotine-Li with the 5 Hz actuator is unstable", "unstable", "n/a", "not measured", "run missing")
     else:
-        add("Slotine-Li with the 5 Hz actuator is unstable", "unstable",
+        return Claim("Slotine-Li with the 5 Hz actuator is unstable", "unstable",
             "stable" if r["stable"] else f"unstable ({r['message']})",
             "reproduced" if not r["stable"] else "not reproduced",
             "the 5 Hz lag destabilises the PD-plus-adaptation loop (K_D = 100)" if not r["stable"]
             else "it stayed bounded over the horizon")
+    return None
 
-    # --- the other reading of the torque data
+def _claim_commanded_torque_reading(runs):
+    """The commanded torque as data (the other reading of the paper)."""
+    # the other reading of the torque data
+    conv = config.REPRODUCE_CONVERGED_REL_ERROR
     rows, conv_n, tot = [], 0, 0
     for hz in (20, 5):
         rr = _find(runs, "unfalsified", "lp", hz, "commanded")
@@ -924,10 +961,14 @@ def evaluate_claims(runs):
                + (f" and {n_lost} run(s) lose the trajectory (max |e| after 1 s above "
                   f"{TRACKING_MAX_ERROR_DEG:g} deg)" if n_lost else "")
                if conv_n < tot else "the claims also hold with the commanded torque as data")
-        add("Fig. 5 under the other reading: commanded torque as data (lagging actuators)",
+        return Claim("Fig. 5 under the other reading: commanded torque as data (lagging actuators)",
             "(not stated: the paper does not say which torque is data)", "; ".join(rows), verdict, why)
+    return None
 
-    # --- the library's proposal
+def _claim_ellipsoid_and_validated(runs):
+    """The ellipsoid and validated centres in place of the LP (this library's proposal)."""
+    # the library's proposal
+    conv = config.REPRODUCE_CONVERGED_REL_ERROR
     rows, ok_n, tot = [], 0, 0
     for est in ("ellipsoid", "validated"):
         for hz in _ACTUATORS:
@@ -942,12 +983,16 @@ def evaluate_claims(runs):
             rows.append(f"{est} {_act(hz)}: max {_num(100 * max(v) if v else None, '{:.2f}')} %{fb}")
     if tot:
         verdict = "reproduced" if ok_n == tot else ("partly" if ok_n else "not reproduced")
-        add("Fig. 5 with the ellipsoid / validated centre instead of the LP (this library's proposal)",
+        return Claim("Fig. 5 with the ellipsoid / validated centre instead of the LP (this library's proposal)",
             "(not in the paper; this library's proposal: the recursive ellipsoid instead of the LP)",
             "end-of-interval parameter error: " + "; ".join(rows), verdict,
             f"{ok_n} of {tot} runs converge within {100 * conv:g} % in every interval")
+    return None
 
-    # --- without known switch times (the ellipsoid; a load jump shows as an empty set and restarts it)
+def _claim_unknown_switch_times(runs):
+    """Without known switch times: the ellipsoid restarted when its set empties."""
+    # without known switch times (the ellipsoid; a load jump shows as an empty set and restarts it)
+    conv = config.REPRODUCE_CONVERGED_REL_ERROR
     rows, ok_n, tot, notes, delays = [], 0, 0, [], []
     for hz in _ACTUATORS:
         ru = _find(runs, "unfalsified", "ellipsoid", hz, switch_times="unknown")
@@ -976,14 +1021,17 @@ def evaluate_claims(runs):
         verdict = "reproduced" if ok_n == tot else ("partly" if ok_n else "not reproduced")
         found = ((f"; each jump found {min(delays)}" + ("" if min(delays) == max(delays) else f"-{max(delays)}")
                   + " samples after the switch (0: at the first sample of the new load)") if delays else "")
-        add("Fig. 5 without known switch times (the ellipsoid, restarted when the data empty its set)",
+        return Claim("Fig. 5 without known switch times (the ellipsoid, restarted when the data empty its set)",
             "(not in the paper, which resets the estimator at the known switch times)", "; ".join(rows) + found,
             verdict, f"{ok_n} of {tot} runs end every interval within {100 * conv:g} %"
             + (f"; not: {', '.join(notes)}" if notes else "")
             + "; at a restart the estimator takes the offending sample and re-applies the most recent ones "
               "(newest first, up to the first one inconsistent with it), and its centre enters the loop at once")
+    return None
 
-    # --- a slowly varying payload (not in the paper): drift bound against auto_reset, the floor
+def _claim_slowly_varying_payload(runs):
+    """A slowly varying payload: a drift bound against auto_reset."""
+    # a slowly varying payload (not in the paper): drift bound against auto_reset, the floor
     rows, ok_n, tot, med, n_measured = [], 0, 0, [], 0
     for hz in _ACTUATORS:
         rd = _find(runs, "unfalsified", "ellipsoid-drift", hz, switch_times="none", scenario="payload")
@@ -1011,13 +1059,13 @@ def evaluate_claims(runs):
         rows.append(f"{_act(hz)}: " + part("drift bound", rd) + "; " + part("auto_reset only", ra)
                     + f"; true parameter max |e| {_deg(et)} deg")
     if tot and n_measured == 0:
-        add("Slowly varying payload: with a drift bound the unfalsified ellipsoid follows the payload without "
+        return Claim("Slowly varying payload: with a drift bound the unfalsified ellipsoid follows the payload without "
             "empty sets and tracks better than with auto_reset alone",
             "(not in the paper: payload 2 -> 20 kg ramp plus 2 sin(pi t) kg, after 1 s)", "; ".join(rows),
             "not measured", "the horizon ends at 1 s: nothing after the start-up")
     elif tot:
         verdict = "reproduced" if ok_n == tot else ("partly" if ok_n else "not reproduced")
-        add("Slowly varying payload: with a drift bound the unfalsified ellipsoid follows the payload without "
+        return Claim("Slowly varying payload: with a drift bound the unfalsified ellipsoid follows the payload without "
             "empty sets and tracks better than with auto_reset alone",
             "(not in the paper: payload 2 -> 20 kg ramp plus 2 sin(pi t) kg, after 1 s)", "; ".join(rows), verdict,
             f"{ok_n} of {tot} actuators: no empty set and a smaller max |e| than auto_reset (the known-parameter "
@@ -1025,8 +1073,11 @@ def evaluate_claims(runs):
             + (f"; the parameter in the loop is only as good as the excitation: median error "
                f"{100 * min(med):.1f}-{100 * max(med):.1f} %, with excursions in the poorly excited directions"
                if med else ""))
+    return None
 
-    # --- the exact recursive polytope in the loop against the LP over all strips
+def _claim_exact_polytope_as_lp(runs):
+    """The exact recursive polytope decides like the LP over all strips."""
+    # the exact recursive polytope in the loop against the LP over all strips
     rows, same_n, tot, ratios = [], 0, 0, []
     for hz in _ACTUATORS:
         rx = _find(runs, "unfalsified", "exact", hz)
@@ -1048,12 +1099,54 @@ def evaluate_claims(runs):
                     f"{_num(cx, '{:.2f}')} s / LP {_num(cl, '{:.2f}')} s (ratio {_num(ratio, '{:.2f}')})")
     if tot:
         verdict = "reproduced" if same_n == tot else ("partly" if same_n else "not reproduced")
-        add("The exact recursive polytope in the loop decides like the LP over all strips",
+        return Claim("The exact recursive polytope in the loop decides like the LP over all strips",
             "(not in the paper: the same set kept as facets and vertices, its Chebyshev centre)", "; ".join(rows),
             verdict, f"{same_n} of {tot} actuators have the LP's falsification counts in every interval"
             + (f"; its compute (strips fed plus centres, wall clock) is {min(ratios):.2f}-{max(ratios):.2f} times "
                "the LP's" if ratios else ""))
-    return out
+    return None
+
+
+#: The claim rules, in the order of the report: each takes the runs and returns a
+#: :class:`Claim`, or ``None`` when none of its runs is there.
+CLAIM_RULES = (
+    _claim_fig4_tracking_order,
+    _claim_fig4_torques_not_larger,
+    _claim_fig5_square_waves,
+    _claim_fig5_slotine_li_sluggish,
+    _claim_fig6_falsifications,
+    _claim_fig6_computing_load,
+    _claim_slotine_li_unstable_5hz,
+    _claim_commanded_torque_reading,
+    _claim_ellipsoid_and_validated,
+    _claim_unknown_switch_times,
+    _claim_slowly_varying_payload,
+    _claim_exact_polytope_as_lp,
+)
+
+
+def evaluate_claims(runs):
+    """Each claim of the paper (its simulation section) with a verdict computed from ``runs``.
+
+    Parameters
+    ----------
+    runs : list of dict
+        Entries of :func:`run_metrics`.
+
+    Returns
+    -------
+    list of dict
+        ``claim``, ``paper`` (what the paper says), ``measured`` (text with our
+        numbers), ``verdict`` (``"reproduced"``, ``"partly"``, ``"not reproduced"``,
+        ``"not measured"``) and ``why`` (plain words): :meth:`Claim.as_dict`
+        of each rule of :data:`CLAIM_RULES` that has its runs.
+
+    Notes
+    -----
+    A new claim is one more function ``runs -> Claim | None`` appended to
+    :data:`CLAIM_RULES`; the report and the README block list whatever the rules return.
+    """
+    return [claim.as_dict() for claim in (rule(runs) for rule in CLAIM_RULES) if claim is not None]
 
 
 # ---------------------------------------------------------------------------

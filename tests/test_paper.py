@@ -309,3 +309,14 @@ def test_exact_polytope_claim_compares_with_the_lp():
     runs[-1]["falsifications_per_interval"] = [11] * 10  # 5 Hz differs from its LP run
     v, c = _verdict(runs, "The exact recursive polytope")
     assert v == "partly" and "5 Hz: same falsification counts per interval no" in c["measured"]
+
+
+def test_claims_are_data_one_rule_each():
+    # every rule answers None when its runs are missing, and a Claim with a known verdict otherwise;
+    # evaluate_claims is the loop over the rules, in their order
+    verdicts = {"reproduced", "partly", "not reproduced", "not measured"}
+    assert all(rule([]) is None or rule([]).verdict in verdicts for rule in paper.CLAIM_RULES)
+    runs = _paperlike()
+    claims = [rule(runs) for rule in paper.CLAIM_RULES]
+    assert paper.evaluate_claims(runs) == [c.as_dict() for c in claims if c is not None]
+    assert all(isinstance(c, paper.Claim) and c.verdict in verdicts for c in claims if c is not None)
