@@ -24,8 +24,6 @@ from . import config
 
 __all__ = [
     "as_drift",
-    "as_drift_set",
-    "DriftSet",
     "one_bound",
     "as_regressors",
     "raise_invalid_row",
@@ -326,57 +324,6 @@ def as_drift(value, n, name):
     if not (arr >= 0).all():
         raise ValueError(f"{name} must be >= 0 in every entry; found {arr[~(arr >= 0)][0]}")
     return arr.copy()
-
-
-class DriftSet:
-    """A validated drift bound per step: ``theta_{k+1} - theta_k`` in a box or an ellipsoid.
-
-    ``kind`` is ``"box"`` (``delta``: the (n,) half-widths, ``>= 0``) or
-    ``"ellipsoid"`` (``W``: the (n, n) positive definite shape of
-    ``{d : d' W^{-1} d <= 1}``). Built by :func:`as_drift_set`; holds copies.
-    """
-
-    __slots__ = ("kind", "delta", "W")
-
-    def __init__(self, kind, delta=None, W=None):
-        self.kind, self.delta, self.W = kind, delta, W
-
-    def support(self, A):
-        """Support of the drift set along each row of ``A`` (m, n): ``max_{d in set} a' d`` (m,)."""
-        A = np.asarray(A, dtype=float)
-        if self.kind == "box":
-            return np.abs(A) @ self.delta
-        return np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", A, self.W, A), 0.0))
-
-    def box(self):
-        """Half-widths of the smallest box containing the drift set (n,)."""
-        return self.delta.copy() if self.kind == "box" else np.sqrt(np.diag(self.W))
-
-    def is_zero(self):
-        return self.kind == "box" and not self.delta.any()
-
-
-def as_drift_set(value, n, name):
-    """A drift bound as a :class:`DriftSet`: a scalar or (n,) vector of half-widths (a box),
-    a :class:`~setmembership.sets.Box` symmetric about 0, or an
-    :class:`~setmembership.sets.Ellipsoid` centred at 0 (an ellipsoidal drift bound)."""
-    from .sets import Box, Ellipsoid
-
-    if isinstance(value, DriftSet):
-        return value
-    if isinstance(value, Ellipsoid):
-        if value.n != n:
-            raise ValueError(f"{name} must have dimension {n}, got {value.n}")
-        if np.any(value.center != 0):
-            raise ValueError(f"{name}: an ellipsoidal drift bound must be centred at 0")
-        return DriftSet("ellipsoid", W=as_spd_matrix(value.shape, name, n))
-    if isinstance(value, Box):
-        if value.n != n:
-            raise ValueError(f"{name} must have dimension {n}, got {value.n}")
-        if np.any(value.lower != -value.upper):
-            raise ValueError(f"{name}: a box drift bound must be symmetric about 0 (lower = -upper)")
-        return DriftSet("box", delta=as_drift(value.upper, n, name))
-    return DriftSet("box", delta=as_drift(value, n, name))
 
 
 def one_bound(bound, bounds):

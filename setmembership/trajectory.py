@@ -21,7 +21,8 @@ recursive outer bound contains it.
 import numpy as np
 
 from . import config
-from ._validation import as_drift_set, as_float_array, as_vector
+from ._validation import as_float_array, as_vector
+from .sets.drift import as_drift_set
 
 __all__ = ["trajectory_interval_hull"]
 

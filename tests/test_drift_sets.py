@@ -427,7 +427,7 @@ def test_copy_and_pickle_keep_the_drift_option(name, kind):
 def test_a_drift_step_past_the_exact_polytopes_cap_falls_back_soundly(monkeypatch):
     """The wiring of the cap in the drift step: the in-place move refused, both rebuilds out of room
     and no room to grow: the parallelotope takes over from the interval hull and takes the step."""
-    from setmembership import _vertex_kernels as vk
+    from setmembership.kernels import vertex as vk
 
     rng = np.random.default_rng(15)
     n = 3

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from reference import ref_vertices
 from setmembership import (Box, ExactPolytopeEstimator, InconsistentDataError, ParallelotopeEstimator,
                            PolytopeEstimator, Status)
-from setmembership import _vertex_kernels as vk
+from setmembership.kernels import vertex as vk
 
 SOUND = (Status.UPDATED, Status.NO_INFORMATION, Status.UNRESOLVED)
 

@@ -42,7 +42,8 @@ import numba
 import numpy as np
 
 from .. import config
-from .._validation import as_drift_set, as_vector
+from .._validation import as_vector
+from ..sets.drift import as_drift_set
 
 __all__ = ["DriftOption", "Estimator", "CompiledEstimator", "prior_ball", "prior_ball_radius2", "reset_at",
            "default_centre", "is_compiled"]
@@ -276,7 +277,7 @@ def default_centre(est):
 
 
 def drift_option(value, n):
-    """The ``drift=`` option: ``None`` or a validated drift set (:func:`setmembership._validation.as_drift_set`)."""
+    """The ``drift=`` option: ``None`` or a validated drift set (:func:`setmembership.sets.as_drift_set`)."""
     return None if value is None else as_drift_set(value, n, "drift")
 
 

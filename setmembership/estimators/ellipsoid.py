@@ -4,8 +4,9 @@ import numba
 import numpy as np
 
 from .. import config, kernels
-from .._validation import (as_drift_set, as_float_array, as_real_scalar, as_regressors, as_spd_matrix, as_vector,
+from .._validation import (as_float_array, as_real_scalar, as_regressors, as_spd_matrix, as_vector,
                            one_bound, raise_invalid_row)
+from ..sets.drift import as_drift_set
 from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
 from .base import prior_ball
 

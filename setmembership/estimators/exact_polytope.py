@@ -18,7 +18,7 @@ allocation-free: with :math:`m = \min_v \varphi^\top v` and
 * otherwise the strip cuts, and only then does one double-description step
   per cutting side replace the vertices beyond it by the points where the
   edges cross it, drop the facets it makes redundant and add its own
-  (:mod:`setmembership._vertex_kernels`).
+  (:mod:`setmembership.kernels.vertex`).
 
 Few strips cut once the set is small (for n = 4 and 1000 random strips
 about 6 %), so the mean cost per strip is close to the screen's. The interval
@@ -41,7 +41,7 @@ import warnings
 import numpy as np
 
 from .. import _small_lp
-from .. import _vertex_kernels as vk
+from ..kernels import vertex as vk
 from .. import config, kernels
 from .._scipy import row_norms
 from .._validation import as_float_array, as_nonnegative_scalar, as_vector
@@ -128,10 +128,10 @@ class ExactPolytopeEstimator(_RecursiveSet):
     vertices after each step, and with an ellipsoid is not a polytope). When no
     vertex can meet another facet on the way (every vertex simple and strictly
     inside the facets it is not on, after the move) the vertices move in place
-    in a numba kernel, :func:`setmembership._vertex_kernels.vp_shift`
+    in a numba kernel, :func:`setmembership.kernels.vertex.vp_shift`
     (O(nv (n^3 + n F))). Otherwise the description is rebuilt
     (:attr:`n_rebuilds` counts these) by the double-description step, in
-    numba (:func:`~setmembership._vertex_kernels.vp_rebuild`); qhull's
+    numba (:func:`~setmembership.kernels.vertex.vp_rebuild`); qhull's
     half-space intersection only if that fails. Sharp vertices move further
     than the drift (by :math:`h/\sin` of half their angle), so the shifted
     facets alone would be loose where the set is thin; the result is therefore
@@ -682,7 +682,7 @@ class ExactPolytopeEstimator(_RecursiveSet):
         """The shifted polytope within the box ``[lower, upper]`` by double description (numba); a status code.
 
         The box (the old interval hull grown by the drift set's bounding box)
-        contains the exact sum; :func:`~setmembership._vertex_kernels.vp_rebuild`
+        contains the exact sum; :func:`~setmembership.kernels.vertex.vp_rebuild`
         cuts it by every shifted facet. ``REPAIR`` (or a FULL code): not done,
         the state unchanged.
         """

@@ -31,7 +31,8 @@ plain numpy: one sample (predict plus a 2-row update) takes on the order of
 
 import numpy as np
 
-from .._validation import as_drift_set, as_float_array, as_positive, as_spd_matrix, as_vector
+from .._validation import as_float_array, as_positive, as_spd_matrix, as_vector
+from ..sets.drift import as_drift_set
 from ..status import Status
 
 __all__ = ["KalmanEstimator", "drift_covariance"]
@@ -59,7 +60,7 @@ def drift_covariance(drift, n):
     Parameters
     ----------
     drift : float, array_like (n,), Box or Ellipsoid
-        The drift bound (:func:`setmembership._validation.as_drift_set`).
+        The drift bound (:func:`setmembership.sets.as_drift_set`).
     n : int
         Number of parameters.
 

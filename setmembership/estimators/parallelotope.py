@@ -23,7 +23,7 @@ parallelotopes", Automatica 32(7), 1996.
 
 Cost: O(n^2) per strip, no LP. The normals are stored as given (data
 regressors and the prior's axes) and the bounds are certified outer bounds, so
-the set is sound by construction; see :mod:`setmembership._parallelotope_kernels`
+the set is sound by construction; see :mod:`setmembership.kernels.parallelotope`
 for how the rounding is accounted for.
 """
 
@@ -31,11 +31,12 @@ import math
 
 import numpy as np
 
-from .. import _parallelotope_kernels as pk
+from ..kernels import parallelotope as pk
 from .. import config, kernels
 from .._scipy import row_norms
-from .._validation import (as_drift_set, as_float_array, as_nonnegative_scalar, as_real_scalar, as_regressors,
+from .._validation import (as_float_array, as_nonnegative_scalar, as_real_scalar, as_regressors,
                            as_vector, first_bad_row, one_bound, raise_invalid_row)
+from ..sets.drift import as_drift_set
 from .base import DriftOption
 from .base import drift_option as _drift_option
 from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
@@ -110,7 +111,7 @@ class _RecursiveSet(DriftOption):
     phase) -> stop`` (a drift step before each sample; a drift step that
     would exceed ``config.DRIFT_MAX_BOUND`` stops at its row with ``UNRESOLVED``).
     Instances keep the ``drift=`` option in ``_drift`` (``None`` or a
-    :class:`~setmembership._validation.DriftSet`).
+    :class:`~setmembership.sets.DriftSet`).
     """
 
     _drift = None

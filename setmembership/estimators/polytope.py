@@ -28,8 +28,9 @@ import numpy as np
 
 from .. import config
 from .._scipy import chebyshev_lp, row_normalise, row_norms, support_lp, support_or_relax, tiebreak_lp
-from .._validation import (as_drift_set, as_float_array, as_matrix, as_nonnegative_scalar, as_real_scalar,
+from .._validation import (as_float_array, as_matrix, as_nonnegative_scalar, as_real_scalar,
                            as_regressors, as_vector, first_bad_row, one_bound)
+from ..sets.drift import as_drift_set
 from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
 from .base import DriftOption
 

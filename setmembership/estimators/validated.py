@@ -7,7 +7,8 @@ import numba
 import numpy as np
 
 from .. import config
-from .._validation import as_drift_set, as_real_scalar, one_bound
+from .._validation import as_real_scalar, one_bound
+from ..sets.drift import as_drift_set
 from ..sets import Box, Ellipsoid, Polytope
 from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
 from .base import DriftOption, prior_ball

@@ -45,7 +45,7 @@ import math
 import numba
 import numpy as np
 
-from . import config
+from .. import config
 
 __all__ = [
     "UPDATED",

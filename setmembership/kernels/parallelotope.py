@@ -48,8 +48,8 @@ import math
 
 import numba
 
-from . import config
-from .kernels import (INCONSISTENT, INVALID_INPUT, NO_INFORMATION, UNRESOLVED, UPDATED, _check_rows,
+from .. import config
+from .ellipsoid import (INCONSISTENT, INVALID_INPUT, NO_INFORMATION, UNRESOLVED, UPDATED, _check_rows,
                       _solve_in_place)
 
 __all__ = ["workspace_size", "state_size", "par_extent", "par_update", "par_update_rows", "par_refresh",

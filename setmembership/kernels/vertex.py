@@ -65,8 +65,8 @@ import numpy as np
 from numba.cpython.unsafe.numbers import trailing_zeros
 from numba.extending import intrinsic
 
-from . import config
-from .kernels import (INCONSISTENT, INVALID_INPUT, NO_INFORMATION, UNRESOLVED, UPDATED, _check_rows,
+from .. import config
+from .ellipsoid import (INCONSISTENT, INVALID_INPUT, NO_INFORMATION, UNRESOLVED, UPDATED, _check_rows,
                       _solve_in_place)
 
 __all__ = ["FULL_VERTICES", "FULL_FACETS", "REPAIR", "cut", "screen", "vp_update", "vp_update_rows", "set_box",
@@ -704,7 +704,7 @@ def set_box(lower, upper, vcap, n_words):
 # The drift step (time-varying parameters): every facet moves out by the drift
 # set's support along its normal.
 
-from ._parallelotope_kernels import DRIFT_BOX, _drift_invalid, _drift_support  # noqa: E402
+from .parallelotope import DRIFT_BOX, _drift_invalid, _drift_support  # noqa: E402
 
 __all__ += ["vp_shift"]
 
@@ -738,7 +738,7 @@ def vp_shift(V, inc, meta, A, b, alive, vmax, kind, delta, W, bnew, Vb, work, va
     V, inc, meta, A, b, alive, vmax : arrays
         The state (see the module notes), updated in place on :data:`UPDATED`.
     kind : int
-        ``DRIFT_BOX`` or ``DRIFT_ELLIPSOID`` (:mod:`setmembership._parallelotope_kernels`).
+        ``DRIFT_BOX`` or ``DRIFT_ELLIPSOID`` (:mod:`setmembership.kernels.parallelotope`).
     delta : float64 array (n,)
         The box's half-widths (read for a box).
     W : float64 array (n, n)
