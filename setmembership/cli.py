@@ -242,11 +242,11 @@ def _check_compare(parser, args):
     """The combinations of compare's options that do not go together (reported before any work)."""
     if args.drift is None:
         if args.plant == "regression":
-            parser.error("compare: --plant regression goes with --drift (the drifting-parameter comparison)")
+            parser.error("--plant regression goes with --drift (the drifting-parameter comparison)")
         if args.motion is not None:
-            parser.error("compare: --motion goes with --drift")
+            parser.error("--motion goes with --drift")
     elif args.plant == "arx":
-        parser.error("compare: --drift takes --plant regression or arm (an ARX model whose poles drift "
+        parser.error("--drift takes --plant regression or arm (an ARX model whose poles drift "
                      "may become unstable)")
 
 
@@ -263,6 +263,23 @@ def _out_dir(owned):
         return text
 
     return check
+
+
+def _replacing(path):
+    """Whether writing ``path`` replaces an earlier run (an existing directory with files in it)."""
+    return os.path.isdir(path) and bool(os.listdir(path))
+
+
+def _figures(args, say):
+    """``--no-figures`` negated, and False with a note on stderr when matplotlib is missing."""
+    if getattr(args, "no_figures", False):
+        return False
+    from .plotting import MISSING_NOTE, available
+
+    if not available():
+        say(f"{_PROG}: note: {MISSING_NOTE}")
+        return False
+    return True
 
 
 def _version():
@@ -291,6 +308,9 @@ def build_parser():
     parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", metavar="{reproduce,compare,robot}", parser_class=_Parser)
     sub.required = True
+    # the sub-parsers by name (filled as they are added): checks made after parsing report with the
+    # sub-command's own usage and help hint
+    parser.subcommands = sub.choices
 
     out_help = ("output directory (default: ./{}); created with its parents; an existing one is replaced "
                 "as a whole once the new one is complete, and must hold only files this command writes")
@@ -314,7 +334,8 @@ def build_parser():
         description="Ellipsoid (Fogel-Huang min-volume) against the exact polytope over random trials: "
                     "volume ratio, interval-hull width ratio per parameter, centre errors (ellipsoid centre, "
                     "LP inscribed-ball centre, interval-hull midpoint), containment of the truth, time per "
-                    "sample (after an untimed warm-up in every process). Writes compare.json and compare.png.")
+                    "sample (after an untimed warm-up in every process). Writes compare.json and compare.png "
+                    "(with --drift: compare.json and a table; no figure).")
     cmp_.add_argument("--plant", choices=("arx", "arm", "regression"), default=None,
                       help="arx: 4-parameter ARX model (2 poles, 2 zeros); arm: the two-link arm; regression: "
                            "4 Gaussian regressors (with --drift only) (default arx, with --drift regression)")
@@ -336,7 +357,7 @@ def build_parser():
                       help=out_help.format("compare_results"))
     cmp_.add_argument("--workers", type=_positive_int, default=None,
                       help="worker processes, >= 1 (default: CPUs; 1: run in this process)")
-    cmp_.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
+    cmp_.add_argument("--no-figures", action="store_true", help="skip the PNG figure (--drift draws none)")
     cmp_.add_argument("--no-progress", action="store_true", help="no progress output")
 
     from .robot import OUTPUT_FILES as ROBOT_FILES
@@ -368,11 +389,11 @@ def _robot(args, bar, say):
     except ImportError as exc:
         print(f"{_PROG}: error: {exc}", file=sys.stderr)
         return 2
-    replacing = os.path.isdir(args.out)
+    replacing = _replacing(args.out)
     try:
         with _CompileNotice(say):
             m = run_robot(args.name, args.out, t_final=args.t_final, lp_t_final=args.lp_t_final,
-                          figures=not args.no_figures, progress=None if bar is None else say)
+                          figures=_figures(args, say), progress=None if bar is None else say)
     except ImportError as exc:
         print(f"{_PROG}: error: {exc}", file=sys.stderr)
         return 2
@@ -386,10 +407,10 @@ def _reproduce(args, bar, say):
 
     if args.quick and args.workers not in (None, 1):  # said, not silently dropped
         say(f"{_PROG}: note: --quick runs in one process (--workers {args.workers} not used)")
-    replacing = os.path.isdir(args.out)
+    replacing = _replacing(args.out)
+    _figures(args, say)  # the note on a missing matplotlib, now; report.md says it too
     with _CompileNotice(say):
-        m = reproduce(args.out, quick=args.quick, progress=bar, workers=args.workers,
-                      figures=not args.no_figures)
+        m = reproduce(args.out, quick=args.quick, progress=bar, workers=args.workers, figures=not args.no_figures)
     counts = {}
     for c in m["claims"]:
         counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
@@ -404,7 +425,7 @@ def _reproduce(args, bar, say):
 def _compare_drift(args, bar, say):
     from .compare import SerialExecutor, compare_drift, render_drift_table, write_outputs
 
-    replacing = os.path.isdir(args.out)
+    replacing = _replacing(args.out)
     executor = SerialExecutor() if args.workers == 1 else None
     with _CompileNotice(say):
         result = compare_drift(plant=args.plant or "regression", drift=args.drift, motion=args.motion or "walk",
@@ -424,7 +445,7 @@ def _compare(args, bar, say):
 
     if args.drift is not None:
         return _compare_drift(args, bar, say)
-    replacing = os.path.isdir(args.out)
+    replacing = _replacing(args.out)
     executor = SerialExecutor() if args.workers == 1 else None
     with _CompileNotice(say):
         summary = compare(plant=args.plant or "arx", trials=20 if args.trials is None else args.trials,
@@ -432,7 +453,7 @@ def _compare(args, bar, say):
                           seed=args.seed, executor=executor, workers=args.workers, progress=bar)
     if bar is not None:
         bar.close()
-    files = write_outputs(summary, args.out, figures=not args.no_figures)
+    files = write_outputs(summary, args.out, figures=_figures(args, say))
     s = summary["summary"]
     print(f"{summary['plant']}: {summary['trials']} trials x {summary['samples']} samples, noise "
           f"{summary['noise']:g}")
@@ -470,12 +491,12 @@ def main(argv=None):
         Exit status: 0, 2 (bad arguments or output directory, reported on one
         line), 130 (interrupted; the output directory is unchanged).
     """
-    from .compare import OutputDirError
+    from .compare import InterruptedAfterCommit, OutputDirError
 
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command == "compare":
-        _check_compare(parser, args)
+        _check_compare(parser.subcommands.get("compare", parser), args)
     label = args.command
     bar = None
     if not args.no_progress and label != "robot":
@@ -499,6 +520,13 @@ def main(argv=None):
             bar.close()
         print(f"{_PROG}: error: {exc}", file=sys.stderr)
         return 2
+    except InterruptedAfterCommit as exc:  # the new run was in place already
+        if bar is not None:
+            bar.close()
+        left = ("" if exc.leftover is None else
+                f"; the previous run was only partly deleted: remove {exc.leftover}")
+        print(f"{_PROG}: interrupted after the new results were written to {args.out}{left}", file=sys.stderr)
+        return 130
     except KeyboardInterrupt:
         if bar is not None:
             bar.close()

@@ -57,7 +57,8 @@ from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_complet
 
 import numpy as np
 
-__all__ = ["PLANTS", "DEFAULT_NOISE", "UNITS", "OUTPUT_FILES", "OutputDirError", "OutputDirectory", "SerialExecutor",
+__all__ = ["PLANTS", "DEFAULT_NOISE", "UNITS", "OUTPUT_FILES", "OutputDirError", "OutputDirectory", "InterruptedAfterCommit",
+           "SerialExecutor",
            "warm_up", "run_trial", "compare", "write_outputs", "DRIFT_PLANTS", "DRIFT_MOTIONS", "DRIFT_DEFAULT_NOISE",
            "DRIFT_ESTIMATORS", "DRIFT_UNITS", "drift_estimators", "drift_warm_up", "run_drift_trial", "compare_drift",
            "render_drift_table"]
@@ -102,6 +103,24 @@ _WARM = set()
 
 class OutputDirError(ValueError):
     """An output directory that cannot be written or must not be replaced."""
+
+
+class InterruptedAfterCommit(KeyboardInterrupt):
+    """Ctrl-C arrived after the new output directory was moved into place, while the old one was deleted.
+
+    Parameters
+    ----------
+    path : str
+        The output directory (it holds the new run, complete).
+    leftover : str or None
+        What is left of the previous run (a hidden directory next to ``path``),
+        if the delete could not be finished.
+    """
+
+    def __init__(self, path, leftover=None):
+        super().__init__(path)
+        self.path = path
+        self.leftover = leftover
 
 
 class OutputDirectory:
@@ -172,7 +191,8 @@ class OutputDirectory:
         try:  # a real probe: permissions alone say nothing for root, read-only file systems, /proc
             os.rmdir(tempfile.mkdtemp(prefix=".setmembership-probe-", dir=anc))
         except OSError as exc:
-            raise OutputDirError(f"cannot write in {anc}: {exc.strerror or exc}") from None
+            raise OutputDirError(f"cannot create {path}: {anc} does not accept new directories "
+                                 f"({exc.strerror or exc})") from None
         return os.path.isdir(path)
 
     def __enter__(self):
@@ -195,6 +215,8 @@ class OutputDirectory:
             return False
         try:
             self._commit()
+        except InterruptedAfterCommit:
+            raise
         except BaseException:
             shutil.rmtree(self.tmp, ignore_errors=True)
             raise
@@ -215,7 +237,11 @@ class OutputDirectory:
             raise
         self.replaced = old is not None
         if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+            try:
+                shutil.rmtree(old, ignore_errors=True)
+            except KeyboardInterrupt:  # the new run is already in place: finish the delete, then say so
+                shutil.rmtree(old, ignore_errors=True)
+                raise InterruptedAfterCommit(self.path, old if os.path.lexists(old) else None) from None
 
 
 class SerialExecutor(Executor):

@@ -1439,13 +1439,12 @@ def _reproduce_into(tmp, t_start, quick, progress, workers, figures):
     files = ["metrics.json", "report.md"]
     figure_note = None
     if figures:
-        try:
-            import matplotlib  # noqa: F401  (only to know whether the figures can be drawn)
-        except ImportError:
-            figures = False
-            figure_note = "figures skipped: matplotlib is not installed (pip install \"setmembership[plot]\")"
-    if figures:
         from . import plotting
+
+        if not plotting.available():
+            figures = False
+            figure_note = plotting.MISSING_NOTE
+    if figures:
 
         if progress is not None:
             progress(done, total, "figures")

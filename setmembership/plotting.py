@@ -16,11 +16,26 @@ import os
 import numpy as np
 
 __all__ = ["paper_figures", "fig4_tracking", "fig5_parameters", "fig6_falsifications",
-           "sets_projections", "payload_figure", "compare_figure"]
+           "sets_projections", "payload_figure", "compare_figure", "available", "MISSING_NOTE"]
+
+#: What a command says when it skips its figures because matplotlib is not installed.
+MISSING_NOTE = "figures skipped: matplotlib is not installed (pip install \"setmembership[plot]\")"
 
 _COLOURS = {"ideal": "tab:blue", "20 Hz": "tab:orange", "5 Hz": "tab:green"}
 _PARAM_NAMES = [r"$\theta_1$ (kg m$^2$)", r"$\theta_2$ (kg m$^2$)", r"$\theta_3$ (kg m$^2$)",
                 r"$\theta_4$ (kg m$^2$)"]
+
+
+def available():
+    """Whether matplotlib can be imported (without importing it).
+
+    Returns
+    -------
+    bool
+    """
+    import importlib.util
+
+    return importlib.util.find_spec("matplotlib") is not None
 
 
 def _plt():

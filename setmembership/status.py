@@ -28,6 +28,13 @@ class Status(enum.IntEnum):
     #: the estimators turn into a ``ValueError``.)
     UNRESOLVED = 5
 
+    # Printed by name (``UPDATED``), not as the bare integer IntEnum prints since Python 3.11.
+    def __str__(self):
+        return self.name
+
+    def __format__(self, spec):
+        return self.name if not spec else format(int(self), spec)
+
 
 #: Accepted values of the ``on_inconsistent`` argument.
 INCONSISTENCY_POLICIES = ("raise", "status", "reset")

@@ -244,7 +244,7 @@ def test_unwritable_output_fails_before_computing(capsys, tmp_path, monkeypatch)
     monkeypatch.setattr(cmp, "compare", never)
     if os.path.isdir("/proc/self"):  # Linux: /proc refuses new directories, even to root
         line = _one_error_line(capsys, ["compare", "--out", "/proc/no/such/dir"])
-        assert "cannot write" in line
+        assert "cannot create /proc/no/such/dir" in line and "does not accept new directories" in line
     locked = tmp_path / "locked"
     locked.mkdir()
     locked.chmod(0o500)
@@ -371,3 +371,55 @@ def test_quick_says_that_it_does_not_use_workers(tmp_path, monkeypatch, capsys):
     assert main(["reproduce", "--quick", "--workers", "2", "--out", str(tmp_path / "q"), "--no-progress",
                  "--no-figures"]) == 0
     assert "--quick runs in one process (--workers 2 not used)" in capsys.readouterr().err
+
+
+def test_compare_without_matplotlib_skips_the_figure_and_says_so(tmp_path, capsys, monkeypatch):
+    from setmembership import plotting
+
+    monkeypatch.setattr(plotting, "available", lambda: False)
+    out = tmp_path / "new"
+    out.mkdir()  # an empty directory: nothing is replaced
+    code = main(["compare", "--plant", "arx", "--trials", "2", "--samples", "30", "--workers", "1",
+                 "--out", str(out), "--no-progress"])
+    cap = capsys.readouterr()
+    assert code == 0
+    assert (out / "compare.json").is_file() and not (out / "compare.png").exists()
+    assert "figures skipped: matplotlib is not installed" in cap.err
+    assert "replacing the previous run" not in cap.out
+    assert main(["compare", "--plant", "arx", "--trials", "2", "--samples", "30", "--workers", "1",
+                 "--out", str(out), "--no-progress", "--no-figures"]) == 0
+    assert "(replacing the previous run)" in capsys.readouterr().out
+
+
+def test_interrupt_during_the_final_delete_says_the_new_run_is_in_place(tmp_path, capsys, monkeypatch):
+    import shutil
+
+    import setmembership.compare as cmp
+
+    out = tmp_path / "res"
+    assert main(["compare", "--plant", "arx", "--trials", "2", "--samples", "30", "--workers", "1",
+                 "--out", str(out), "--no-progress", "--no-figures"]) == 0
+    capsys.readouterr()
+    real_rmtree = shutil.rmtree
+    calls = []
+
+    def interrupted_once(path, *a, **k):
+        calls.append(path)
+        if ".old-" in os.path.basename(path) and len(calls) == 1:
+            raise KeyboardInterrupt
+        return real_rmtree(path, *a, **k)
+
+    monkeypatch.setattr(cmp.shutil, "rmtree", interrupted_once)
+    assert main(["compare", "--plant", "arx", "--trials", "3", "--samples", "30", "--workers", "1",
+                 "--out", str(out), "--no-progress", "--no-figures"]) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "interrupted after the new results were written to" in err[0], err
+    assert json.loads((out / "compare.json").read_text())["trials"] == 3  # the new run is in place
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".res")]  # no hidden leftovers
+
+
+def test_a_status_prints_its_name():
+    from setmembership import Status
+
+    assert str(Status.UPDATED) == "UPDATED" and f"{Status.UNRESOLVED}" == "UNRESOLVED"
+    assert f"{Status.RESET:d}" == "3" and Status.INCONSISTENT == 2
