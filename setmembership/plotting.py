@@ -12,6 +12,7 @@ PNG files; nothing here computes an estimate.
 
 import math
 import os
+import textwrap
 
 import numpy as np
 
@@ -74,7 +75,9 @@ def _clip_note(ax, entries, unit, fmt="{:.0f}", head="", always=""):
     note = f"axis clipped at {lim} {unit}" + (f"; {always}" if always else "")
     if out:
         note += f"; {head}peaks: " + ", ".join(out)
-    ax.set_title(note, fontsize=7, loc="left", color="0.3")
+    # wrapped to the axes' width (about 19 characters per inch at 7 pt): a long list of peaks must not run off
+    width = max(40, int(19 * ax.get_figure().get_figwidth() * ax.get_position().width))
+    ax.set_title(textwrap.fill(note, width), fontsize=7, loc="left", color="0.3")
     return note
 
 

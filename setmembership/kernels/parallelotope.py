@@ -75,7 +75,7 @@ def workspace_size(n):
 
 
 def state_size(n):
-    """Length of the packed state ``[R | l | h | M | H | aux | counts | work]``."""
+    """Length of the packed state ``[R | l | h | M | H | aux | counts | work]`` for ``n`` parameters."""
     return 2 * n * n + 3 * n + 1 + N_COUNTS + workspace_size(n)
 
 
@@ -298,7 +298,19 @@ def par_update(R, lo, hi, M, H, aux, phi, y, bound, inflation, work):
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def par_set_box(R, lo, hi, M, H, aux, lower, upper):
-    """Make the state the box ``lower <= theta <= upper`` (``R = M = I``)."""
+    """Make the state the box ``lower <= theta <= upper`` (``R = M = I``).
+
+    Parameters
+    ----------
+    R, lo, hi, M, H : float64 arrays
+        The state (see the module notes): the strip normals ``R`` (n, n), the
+        bounds ``lo``, ``hi`` (n,), ``M`` = ``R^-1`` (n, n), ``H`` (n,) the
+        magnitudes the rounding bounds use; updated in place.
+    aux : float64 array (1,)
+        Updates since ``M`` was formed from ``R``: set to 0.
+    lower, upper : float64 arrays (n,)
+        The box.
+    """
     n = lo.shape[0]
     for i in range(n):
         for j in range(n):
@@ -314,9 +326,31 @@ def par_set_box(R, lo, hi, M, H, aux, lower, upper):
 def par_update_rows(R, lo, hi, M, H, aux, Phi, y, bounds, inflation, stop_on_inconsistent, statuses, work):
     """:func:`par_update` for each row of ``Phi``; every row is checked first.
 
-    Returns -1 when all rows were processed, else the row at which it stopped
-    (an invalid row, nothing applied; or, with ``stop_on_inconsistent``, the
-    first inconsistent row, the rows before it applied).
+    Parameters
+    ----------
+    R, lo, hi, M, H : float64 arrays
+        The state (see the module notes): the strip normals ``R`` (n, n), the
+        bounds ``lo``, ``hi`` (n,), ``M`` = ``R^-1`` (n, n), ``H`` (n,) the
+        magnitudes the rounding bounds use; updated in place.
+    aux : float64 array (1,)
+        As in :func:`par_update`.
+    Phi, y, bounds : float64 arrays (m, n), (m,), (m,)
+        The strips :math:`|y_i - \\varphi_i^\\top\\theta| \\le \\gamma_i`.
+    inflation : float
+        Relative widening of every strip.
+    stop_on_inconsistent : bool
+        Stop at the first inconsistent row.
+    statuses : int8 array (m,)
+        The status of each row processed (written up to the row returned).
+    work : float64 array
+        Scratch of :func:`workspace_size` ``(n)`` entries.
+
+    Returns
+    -------
+    int
+        -1 when all rows were processed, else the row at which it stopped
+        (an invalid row, nothing applied; or, with ``stop_on_inconsistent``,
+        the first inconsistent row, the rows before it applied).
     """
     bad = _check_rows(Phi, y, bounds, statuses)
     if bad >= 0:
@@ -476,13 +510,47 @@ def par_predict(R, lo, hi, M, H, kind, delta, W, work):
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def par_predict_box(R, lo, hi, M, H, delta, work):
-    """:func:`par_predict` for the box ``[-delta, delta]`` (O(n^2))."""
+    """:func:`par_predict` for the box ``[-delta, delta]`` (O(n^2)).
+
+    Parameters
+    ----------
+    R, lo, hi, M, H : float64 arrays
+        The state (see the module notes): the strip normals ``R`` (n, n), the
+        bounds ``lo``, ``hi`` (n,), ``M`` = ``R^-1`` (n, n), ``H`` (n,) the
+        magnitudes the rounding bounds use; updated in place.
+    delta : float64 array (n,)
+        Half-widths of the drift box.
+    work : float64 array
+        Scratch of :func:`workspace_size` ``(n)`` entries.
+
+    Returns
+    -------
+    int
+        As :func:`par_predict`.
+    """
     return par_predict(R, lo, hi, M, H, DRIFT_BOX, delta, M, work)
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def par_predict_ellipsoid(R, lo, hi, M, H, W, work):
-    """:func:`par_predict` for the ellipsoid ``{d : d' W^-1 d <= 1}`` (O(n^3))."""
+    """:func:`par_predict` for the ellipsoid ``{d : d' W^-1 d <= 1}`` (O(n^3)).
+
+    Parameters
+    ----------
+    R, lo, hi, M, H : float64 arrays
+        The state (see the module notes): the strip normals ``R`` (n, n), the
+        bounds ``lo``, ``hi`` (n,), ``M`` = ``R^-1`` (n, n), ``H`` (n,) the
+        magnitudes the rounding bounds use; updated in place.
+    W : float64 array (n, n)
+        Shape of the drift ellipsoid (symmetric positive definite).
+    work : float64 array
+        Scratch of :func:`workspace_size` ``(n)`` entries.
+
+    Returns
+    -------
+    int
+        As :func:`par_predict`.
+    """
     return par_predict(R, lo, hi, M, H, DRIFT_ELLIPSOID, lo, W, work)
 
 
@@ -493,10 +561,29 @@ def par_update_rows_drift(R, lo, hi, M, H, aux, Phi, y, bounds, inflation, stop_
 
     Row ``i`` starts a sample when ``(i + phase) % rows_per_sample == 0``; its
     drift step comes first (it is kept when the row then turns out
-    inconsistent: the parameter moved either way). Returns as
-    :func:`par_update_rows`; a drift step that would leave the float64 range
-    stops the loop at its row with :data:`UNRESOLVED` in ``statuses`` (the rows
-    and drift steps before it applied, that one not).
+    inconsistent: the parameter moved either way).
+
+    Parameters
+    ----------
+    R, lo, hi, M, H : float64 arrays
+        The state (see the module notes): the strip normals ``R`` (n, n), the
+        bounds ``lo``, ``hi`` (n,), ``M`` = ``R^-1`` (n, n), ``H`` (n,) the
+        magnitudes the rounding bounds use; updated in place.
+    aux, Phi, y, bounds, inflation, stop_on_inconsistent, statuses, work
+        As in :func:`par_update_rows`.
+    kind, delta, W
+        The drift set, as in :func:`par_predict`.
+    rows_per_sample : int
+        Rows of one sample (the measurement's dimension).
+    phase : int
+        Rows of the current sample already taken before this call.
+
+    Returns
+    -------
+    int
+        As :func:`par_update_rows`; a drift step that would leave the float64
+        range stops the loop at its row with :data:`UNRESOLVED` in
+        ``statuses`` (the rows and drift steps before it applied, that one not).
     """
     bad = _check_rows(Phi, y, bounds, statuses)
     if bad >= 0:
