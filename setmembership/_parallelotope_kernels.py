@@ -48,8 +48,8 @@ import math
 
 import numba
 
-from . import config
-from .kernels import (INCONSISTENT, INVALID_INPUT, NO_INFORMATION, UNRESOLVED, UPDATED, _check_rows,
+from . import config, kernels
+from .kernels import (INCONSISTENT, INVALID_INPUT, NO_INFORMATION, UNRESOLVED, UPDATED, _check_rows, _count_kept,
                       _solve_in_place)
 
 __all__ = ["workspace_size", "state_size", "par_extent", "par_update", "par_update_rows", "par_refresh",
@@ -62,7 +62,7 @@ _DRIFT_MAX_BOUND = config.DRIFT_MAX_BOUND
 _UNIT_ROUNDOFF = 2.0 ** -53
 _TINY = 2.2250738585072014e-308
 #: Number of status counters in the packed state.
-N_COUNTS = 6
+N_COUNTS = kernels.N_COUNTS  # the same counters (kernels._count_kept fills them)
 _BAD_SHAPE = -2
 #: Drift kinds of :func:`par_predict`: a box ``[-delta, delta]``, an ellipsoid ``{d : d' W^-1 d <= 1}``.
 DRIFT_BOX = 0
@@ -349,11 +349,7 @@ def packed_update_rows(state, Phi, y, bounds, statuses, n, inflation, stop_on_in
         return _BAD_SHAPE
     R, lo, hi, M, H, aux, counts, work = _unpack(state, n)
     stop = par_update_rows(R, lo, hi, M, H, aux, Phi, y, bounds, inflation, stop_on_inconsistent, statuses, work)
-    if stop >= 0 and statuses[stop] == INVALID_INPUT:
-        return stop
-    last = m if stop < 0 else stop
-    for i in range(last):
-        counts[statuses[i]] += 1.0
+    _count_kept(counts, statuses, stop, False)  # none for a rejected batch; statuses range-checked
     return stop
 
 
@@ -538,9 +534,5 @@ def packed_update_rows_drift(state, Phi, y, bounds, statuses, n, inflation, stop
     R, lo, hi, M, H, aux, counts, work = _unpack(state, n)
     stop = par_update_rows_drift(R, lo, hi, M, H, aux, Phi, y, bounds, inflation, stop_on_inconsistent, statuses,
                                  work, kind, delta, W, rows_per_sample, phase)
-    if stop >= 0 and statuses[stop] == INVALID_INPUT:
-        return stop
-    last = m if stop < 0 else stop
-    for i in range(last):
-        counts[statuses[i]] += 1.0
+    _count_kept(counts, statuses, stop, False)  # none for a rejected batch; statuses range-checked
     return stop

@@ -1339,7 +1339,8 @@ def ud_update_rows_drift_ellipsoid(center, ud, aux, Phi, y, bounds, w_ud, rows_p
     ellipsoid, given by its factor ``w_ud`` (:func:`ud_from_shape` of :math:`W`). The
     other arguments and the return value are those of :func:`ud_update_rows_drift`;
     a pivot of ``w_ud`` that is not positive and finite gives :data:`INVALID_INPUT`
-    in ``statuses[0]`` (return 0) with nothing applied.
+    in ``statuses[0]`` (return 0) with nothing applied. An empty batch returns -1
+    at once (no status to write).
 
     Parameters
     ----------
@@ -1360,6 +1361,8 @@ def _rows_drift(center, ud, aux, Phi, y, bounds, delta, w_ud, ellipsoidal, rows_
     # the loop of ud_update_rows_drift (a box ``delta``) and ud_update_rows_drift_ellipsoid (``w_ud``)
     n = center.shape[0]
     m = Phi.shape[0]
+    if m == 0:
+        return -1  # no row: nothing to do (and no status to write)
     bad = _check_rows(Phi, y, bounds, statuses)
     if bad >= 0:
         return bad
@@ -1369,8 +1372,7 @@ def _rows_drift(center, ud, aux, Phi, y, bounds, delta, w_ud, ellipsoidal, rows_
         else:
             ok = delta[j] >= 0.0 and delta[j] < math.inf
         if not ok:
-            if m > 0:
-                statuses[0] = INVALID_INPUT
+            statuses[0] = INVALID_INPUT
             return 0
     _save_state(center, ud, aux, work)  # always: a drift step that fails restores it
     for i in range(m):
@@ -1438,7 +1440,8 @@ def ellipsoid_update_rows(center, shape, aux, Phi, y, bounds, method, tighten, i
     ``shape`` is factored once, all rows are applied to the factor, and the
     result is written back (O(n^3) once per call). Same arguments and return
     value as :func:`ud_update_rows`; :data:`INVALID_INPUT` in ``statuses[0]``
-    (and a return value of 0) when ``shape`` is not positive definite.
+    (and a return value of 0) when ``shape`` is not positive definite and the batch
+    is not empty (an empty batch returns -1 at once).
 
     Parameters
     ----------
@@ -1452,9 +1455,10 @@ def ellipsoid_update_rows(center, shape, aux, Phi, y, bounds, method, tighten, i
     n = center.shape[0]
     off = 4 * n + n * n + 1  # the workspace's last n*n entries hold the factor
     ud = work[off:off + n * n].reshape((n, n))
+    if Phi.shape[0] == 0:
+        return -1  # no row: nothing to do (and no status to write)
     if ud_from_shape(shape, ud) != UPDATED:
-        if Phi.shape[0] > 0:
-            statuses[0] = INVALID_INPUT
+        statuses[0] = INVALID_INPUT
         return 0
     stop = ud_update_rows(center, ud, aux, Phi, y, bounds, method, tighten, inflation,
                           stop_on_inconsistent, rollback, statuses, work)
@@ -1493,10 +1497,30 @@ def _rows_fit(Phi, y, bounds, statuses, n):
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _count_kept(counts, statuses, stop, restored):
-    # count what was kept: all rows; or, at a stop, the rows before it (none once restored)
-    last = statuses.shape[0] if stop < 0 else (0 if restored else stop)
+    # Count what was kept: all rows; or, at a stop, the rows before it -- none once the
+    # state was restored, and none when the stop is a rejected batch (INVALID_INPUT:
+    # every row is checked before the first update, so the statuses before the stop
+    # were never written). Only entries the rows kernel wrote are read, and a status is
+    # used as an index only after its range is checked.
+    m = statuses.shape[0]
+    if stop < 0:
+        last = m
+    elif stop >= m or restored or statuses[stop] == INVALID_INPUT:
+        last = 0
+    else:
+        last = stop
     for i in range(last):
-        counts[statuses[i]] += 1.0
+        s = statuses[i]
+        if s >= 0 and s < N_COUNTS:
+            counts[s] += 1.0
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _stopped_restored(statuses, stop, rollback):
+    # a drift loop's stop restored the state of entry (rollback, or a drift step beyond float64)
+    if stop < 0 or stop >= statuses.shape[0]:
+        return False
+    return rollback or statuses[stop] == UNRESOLVED
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
@@ -1530,7 +1554,7 @@ def _packed_update_rows_drift(state, Phi, y, bounds, statuses, delta, rows_per_s
     center, ud, aux, counts, work = _unpack(state, n)
     stop = ud_update_rows_drift(center, ud, aux, Phi, y, bounds, delta, rows_per_sample, phase, method,
                                 tighten, inflation, stop_on_inconsistent, rollback, statuses, work)
-    _count_kept(counts, statuses, stop, stop >= 0 and (rollback or statuses[stop] == UNRESOLVED))
+    _count_kept(counts, statuses, stop, _stopped_restored(statuses, stop, rollback))
     return stop
 
 
@@ -1550,7 +1574,7 @@ def _packed_update_rows_drift_ellipsoid(state, Phi, y, bounds, statuses, w_ud, r
     center, ud, aux, counts, work = _unpack(state, n)
     stop = ud_update_rows_drift_ellipsoid(center, ud, aux, Phi, y, bounds, w_ud, rows_per_sample, phase, method,
                                           tighten, inflation, stop_on_inconsistent, rollback, statuses, work)
-    _count_kept(counts, statuses, stop, stop >= 0 and (rollback or statuses[stop] == UNRESOLVED))
+    _count_kept(counts, statuses, stop, _stopped_restored(statuses, stop, rollback))
     return stop
 
 
