@@ -117,6 +117,9 @@ _TRACE_BISECTIONS = 200
 _ROUNDING_GUARD = config.ROUNDING_GUARD
 _UNIT_ROUNDOFF = 2.0 ** -53
 _TINY = 2.2250738585072014e-308  # smallest positive normal float64
+# a strip update whose centre rounding would grow the set by more than this factor is not
+# taken (UNRESOLVED): the set is then at the resolution of float64 around its centre
+_CENTRE_GROWTH_LIMIT = 1.5
 
 # The kernels that take arrays are compiled with ``_nrt=False`` (numba's
 # reference-counting runtime off). They never allocate, so they do not need it,
@@ -466,10 +469,23 @@ def ud_apply_weight(center, ud, work, g_abs, eps, bound, rho, inflation):
 
     ``work[0:n]`` must hold :math:`f = U^T\\varphi`, ``work[n:2n]`` :math:`v = D f`
     (as left by :func:`ud_update`); ``work[2n:3n]`` receives :math:`P\\varphi`.
-    ``rho = inf`` (only for ``n == 1``) gives the exact interval. Returns the
-    scale :math:`s^2`, or a non-positive number without touching the state
-    when a new :math:`d_j` would not be a positive normal float (the update is
-    beyond what float64 resolves).
+    ``rho = inf`` (only for ``n == 1``) gives the exact interval
+    :math:`c + (\\varepsilon \\pm \\gamma)/\\varphi`, rounded outward (its
+    half-width also covers the rounding of the new centre, :math:`2u|c_+|`).
+
+    Rounding of the centre: the stored :math:`c_+` is the exact one rounded, by
+    :math:`s` with :math:`|s_i| \\le u|c_{+,i}|`, and :math:`E(c+s, (1+\\sigma)^2P)`
+    contains :math:`E(c, P)` when :math:`s^TP^{-1}s \\le \\sigma^2`. The new pivots
+    are multiplied by :math:`(1+\\sigma)^2`, with :math:`\\sigma^2 = \\sum_i \\bar z_i^2/d_i`
+    and :math:`\\bar z_i = 2u|c_i| + \\sum_{j>i}|U_{ij}|\\bar z_j` (a bound on
+    :math:`|U^{-1}s|` by back substitution, O(n^2)); this is what keeps a set that
+    is narrow against its distance from the origin sound.
+
+    Returns the scale :math:`s^2` (times that growth), or a non-positive number
+    with the state as it was when a new :math:`d_j` would not be a positive
+    normal float, an entry of the new centre or factor would not be finite, or
+    the centre's rounding would grow the set by more than a factor 1.5 (the
+    update is beyond what float64 resolves).
 
     Parameters
     ----------
@@ -489,18 +505,37 @@ def ud_apply_weight(center, ud, work, g_abs, eps, bound, rho, inflation):
         Safety inflation :math:`\\delta`.
     """
     n = center.shape[0]
-    bound2 = bound * bound
     if rho == math.inf:
         if n != 1:
             return -1.0
-        scale = bound2 / g_abs * (1.0 + inflation)
-        d_new = ud[0, 0] * scale
-        if not (d_new >= _TINY and d_new < math.inf):
-            return -1.0
-        center[0] += eps * work[n] / g_abs
-        ud[0, 0] = d_new
-        return scale
-    return _bierman_step(center, ud, work, g_abs, eps, rho, rho / bound2, inflation)
+        return _interval_step(center, ud, work, g_abs, eps, bound, inflation)
+    return _bierman_step(center, ud, work, g_abs, eps, rho, rho / (bound * bound), inflation)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always", _nrt=False)
+def _interval_step(center, ud, work, g_abs, eps, bound, inflation):
+    # n == 1: the exact interval c + (eps +- bound) / phi, rounded outward. Its half-width
+    # covers the rounding of the (tightened) strip's ends, 4u (|eps| + bound + sqrt G) in
+    # z = phi (theta - c), of eps / phi, and of the new centre itself, 2u |c+| (which is
+    # what matters once the interval is narrow against |c|). Nothing is written unless the
+    # new centre and pivot are finite (the quotient eps / phi is formed first: no overflow
+    # of eps * D phi). Returns the scale d+ / d, or -1 (state unchanged).
+    f = abs(work[0])  # f = U' phi = phi
+    if not (f > 0.0 and g_abs > 0.0):
+        return -1.0
+    c_new = center[0] + eps / f * (1.0 if work[0] > 0.0 else -1.0)
+    mag_z = abs(eps) + bound + math.sqrt(g_abs)
+    half = bound / f * (1.0 + 4.0 * _UNIT_ROUNDOFF) + 4.0 * _UNIT_ROUNDOFF * (mag_z / f) \
+        + 2.0 * _UNIT_ROUNDOFF * abs(c_new)
+    d_new = half * half * (1.0 + 4.0 * _UNIT_ROUNDOFF) * (1.0 + inflation)
+    if not (abs(c_new) < math.inf and d_new >= _TINY and d_new < math.inf):
+        return -1.0
+    scale = d_new / ud[0, 0]
+    if not (scale > 0.0 and scale < math.inf):
+        return -1.0
+    center[0] = c_new
+    ud[0, 0] = d_new
+    return scale
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always", _nrt=False)
@@ -533,6 +568,10 @@ def _bierman_step(center, ud, work, g_abs, eps, rho, q, inflation):
             if not (d_new >= _TINY and d_new < math.inf):
                 return -1.0
             alpha = a_new
+    # the state of entry (upper triangle and centre) into the workspace's drift area, free
+    # during a strip update: restored if a new entry is not finite
+    bk = 4 * n + 2 * n * n + 1
+    _backup_factor(center, ud, work, bk)
     # Bierman's update (one division per pivot); b accumulates P phi in work[2n:3n]
     off = 2 * n
     alpha = 1.0
@@ -551,10 +590,78 @@ def _bierman_step(center, ud, work, g_abs, eps, rho, q, inflation):
         work[off + j] = vj
         alpha = a_new
         inv_prev = inv
-    step = eps * q * inv_prev  # eps / (r + G)
+    step = eps * (q * inv_prev)  # eps / (r + G), q / alpha_n <= 1 / G first (no overflow)
     for i in range(n):
         center[i] += step * work[off + i]
+    # The stored centre is the exact one rounded, by up to u |c_i| in each entry: the
+    # ellipsoid is grown so that it contains the one around the exact centre,
+    # E(c + s, (1 + sigma)^2 P) contains E(c, P) for s' P^-1 s <= sigma^2. With z = U^-1 s,
+    # s' P^-1 s = sum z_i^2 / d_i, and |z| is bounded by the back substitution on
+    # |U| with |s_i| <= 2u |c_i| (twice: the bound's own rounding). It also checks
+    # that every new entry is finite.
+    grow = _centre_rounding_growth(center, ud, work[off:off + n])
+    if not (grow < _CENTRE_GROWTH_LIMIT):
+        _restore_factor(center, ud, work, bk)
+        return -1.0
+    if grow > 1.0:
+        for j in range(n):
+            ud[j, j] *= grow
+        s2 = s2 * grow
     return s2
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always", _nrt=False)
+def _backup_factor(center, ud, work, off):
+    # centre and upper triangle of ud (column by column) into work[off : off + n (n + 3) / 2]
+    n = center.shape[0]
+    k = off
+    for j in range(n):
+        for i in range(j + 1):
+            work[k] = ud[i, j]
+            k += 1
+    for i in range(n):
+        work[k] = center[i]
+        k += 1
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _restore_factor(center, ud, work, off):
+    n = center.shape[0]
+    k = off
+    for j in range(n):
+        for i in range(j + 1):
+            ud[i, j] = work[k]
+            k += 1
+    for i in range(n):
+        center[i] = work[k]
+        k += 1
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always", _nrt=False)
+def _centre_rounding_growth(center, ud, z):
+    # (1 + sigma)^2 for the rounding of the centre (see _bierman_step), or inf when an entry
+    # of the state is not finite; z (n,) is scratch
+    n = center.shape[0]
+    sig2 = 0.0
+    ok = True
+    for i in range(n - 1, -1, -1):
+        ci = center[i]
+        ok = ok and abs(ci) < math.inf
+        t = 2.0 * _UNIT_ROUNDOFF * abs(ci)
+        for j in range(i + 1, n):
+            u = ud[i, j]
+            ok = ok and abs(u) < math.inf
+            t += abs(u) * z[j]
+        z[i] = t
+        d = ud[i, i]
+        ok = ok and d < math.inf
+        sig2 += (t / d) * t
+    if not (ok and sig2 < math.inf):
+        return math.inf
+    if sig2 == 0.0:
+        return 1.0
+    sig = math.sqrt(sig2) * (1.0 + 4.0 * (n + 2) * _UNIT_ROUNDOFF)
+    return (1.0 + sig) * (1.0 + sig) * (1.0 + 4.0 * _UNIT_ROUNDOFF)
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)

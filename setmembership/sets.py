@@ -253,7 +253,9 @@ class Ellipsoid:
         Returns
         -------
         Ellipsoid
-            Every corner of the box lies on its boundary (up to rounding).
+            Every corner of the box lies inside it in exact arithmetic (the
+            shape is rounded up), on its boundary to within a few units of
+            rounding.
 
         Raises
         ------
@@ -266,16 +268,23 @@ class Ellipsoid:
         """
         if kind not in ("ball", "min-volume"):
             raise ValueError(f"kind must be 'ball' or 'min-volume', got {kind!r}")
+        from .estimators.base import prior_ball_radius2
+
         box = Box(lower, upper)
         n = box.n
-        # half-widths and squared radius formed without intermediate overflow
+        c = box.center
+        # the squared radius (or semi-axes) from the stored centre, formed without
+        # intermediate overflow and rounded up: every corner is inside in exact arithmetic
         half = 0.5 * box.upper - 0.5 * box.lower
         s = float(half.max())
         with np.errstate(over="ignore", invalid="ignore"):
             if kind == "ball":
-                P = (s * s * float(((half / s) ** 2).sum())) * np.eye(n)
+                P = prior_ball_radius2(np.ascontiguousarray(box.lower), np.ascontiguousarray(box.upper), c,
+                                       0.0) * np.eye(n)
             else:
-                P = np.diag(n * half * half)
+                far = np.maximum(c - box.lower, box.upper - c)
+                d = n * far * far * (1.0 + 16.0 * 2.0 ** -53) + 5e-324
+                P = np.diag(np.nextafter(d, np.inf))
         if not np.isfinite(P).all():
             limit = math.sqrt(np.finfo(float).max / n)
             raise ValueError(
@@ -283,7 +292,7 @@ class Ellipsoid:
                 f"would overflow); the largest half-width (upper - lower)/2 is {s:.3g}, it must stay "
                 f"below about {limit:.3g} in dimension {n}"
             )
-        return cls(box.center, P)
+        return cls(c, P)
 
     # -- attributes ---------------------------------------------------------
     @property

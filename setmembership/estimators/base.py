@@ -135,13 +135,22 @@ def is_compiled(est):
     return isinstance(est, CompiledEstimator)
 
 
+_UNIT_ROUNDOFF = 2.0 ** -53
+_SUBNORMAL = 5e-324  # the smallest positive float64
+
+
 @numba.njit(cache=True)
 def prior_ball_radius2(lower, upper, center, margin):
     """Squared radius of the smallest ball centred at ``center`` that contains the box.
 
     ``r^2 = (1 + margin) * sum_j max((c_j - l_j)^2, (u_j - c_j)^2)``, summed in
     order; when a half-width exceeds 1e150 the sum is formed on scaled values
-    (no overflow of the intermediate squares). Returns ``inf`` when ``r^2``
+    (no overflow of the intermediate squares). The result is rounded up: it is
+    multiplied by :math:`1 + 2(n+8)u` (``u`` the unit roundoff; the float sum
+    has a relative error below :math:`(n+6)u`), raised by ``(n+2)`` of the
+    smallest subnormals (the squares of tiny half-widths underflow) and moved
+    to the next float up, so that every corner of the box lies in the ball
+    in exact arithmetic, with ``margin = 0`` too. Returns ``inf`` when ``r^2``
     itself is beyond float64, NaN for non-finite input. The kernel of
     :func:`prior_ball`, also called by the compiled control loop.
 
@@ -181,7 +190,8 @@ def prior_ball_radius2(lower, upper, center, margin):
             b = abs(upper[j] - center[j]) / top
             s += max(a * a, b * b)
         r2 = top * (top * s)
-    return r2 * (1.0 + margin)
+    r2 = r2 * (1.0 + margin) * (1.0 + 2.0 * (n + 8) * _UNIT_ROUNDOFF) + (n + 2) * _SUBNORMAL
+    return np.nextafter(r2, math.inf)
 
 
 def prior_ball(lower, upper, center=None, margin=config.PRIOR_BALL_MARGIN):
