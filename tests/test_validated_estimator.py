@@ -228,3 +228,20 @@ def test_a_drifting_parameter_that_leaves_the_prior_is_validated_against_the_mov
     np.testing.assert_array_equal(est.polytope_estimator.b, b)
     assert est.predict() == Status.UPDATED
     assert (est.polytope_estimator.b >= b).all() and est.polytope_estimator.A.shape == A.shape
+
+
+def test_from_box_like_the_other_estimators():
+    from setmembership import ValidatedEstimator
+    from setmembership.sets import Box
+
+    est = ValidatedEstimator.from_box([-1.0, -2.0], [1.0, 2.0], method="min-trace", on_inconsistent="status")
+    ref = ValidatedEstimator(Box([-1.0, -2.0], [1.0, 2.0]), method="min-trace", on_inconsistent="status")
+    assert est.method == "min-trace" and est.on_inconsistent == "status"
+    np.testing.assert_array_equal(est.prior.lower, ref.prior.lower)
+    np.testing.assert_array_equal(est.prior.upper, ref.prior.upper)
+    Phi = np.array([[1.0, 0.5], [0.2, -1.0]])
+    y = Phi @ [0.3, -0.4]
+    np.testing.assert_array_equal(est.update_batch(Phi, y, 0.1), ref.update_batch(Phi, y, 0.1))
+    np.testing.assert_array_equal(est.center, ref.center)
+    with pytest.raises(ValueError):
+        ValidatedEstimator.from_box([1.0], [0.0])

@@ -201,6 +201,19 @@ class ValidatedEstimator(DriftOption):
         self._drifted = False  # a drift step since the last reset: the prior rows have moved
         self.drift = drift
 
+    @classmethod
+    def from_box(cls, lower, upper, **kwargs):
+        """Start from the prior box ``lower <= theta <= upper``; keyword arguments go to the constructor.
+
+        Parameters
+        ----------
+        lower, upper : array_like (n,)
+            The prior box (``lower < upper`` in every entry).
+        **kwargs
+            Keyword arguments of the constructor (``method``, ``on_inconsistent``, ...).
+        """
+        return cls(Box(lower, upper), **kwargs)
+
     # ------------------------------------------------------------------ state
     @property
     def n_params(self):
