@@ -35,14 +35,13 @@ box: the ellipsoid's starting set and its recentred resets.
 """
 
 import inspect
-import math
 from typing import Protocol, runtime_checkable
 
-import numba
 import numpy as np
 
 from .. import config
 from .._validation import as_vector
+from ..kernels.ellipsoid import prior_ball_radius2  # re-exported: its home before it moved to the kernels
 from ..sets.drift import as_drift_set
 
 __all__ = ["DriftOption", "Estimator", "CompiledEstimator", "prior_ball", "prior_ball_radius2", "reset_at",
@@ -135,54 +134,6 @@ def is_compiled(est):
     """Whether ``est`` can run inside the compiled loop (:class:`CompiledEstimator`)."""
     return isinstance(est, CompiledEstimator)
 
-
-@numba.njit(cache=True)
-def prior_ball_radius2(lower, upper, center, margin):
-    """Squared radius of the smallest ball centred at ``center`` that contains the box.
-
-    ``r^2 = (1 + margin) * sum_j max((c_j - l_j)^2, (u_j - c_j)^2)``, summed in
-    order; when a half-width exceeds 1e150 the sum is formed on scaled values
-    (no overflow of the intermediate squares). Returns ``inf`` when ``r^2``
-    itself is beyond float64, NaN for non-finite input. The kernel of
-    :func:`prior_ball`, also called by the compiled control loop.
-
-    Parameters
-    ----------
-    lower, upper : float64 arrays (n,)
-        The box.
-    center : float64 array (n,)
-        Centre of the ball.
-    margin : float
-        Relative enlargement of the squared radius.
-
-    Returns
-    -------
-    float
-    """
-    n = lower.shape[0]
-    top = 0.0
-    for j in range(n):
-        a = abs(center[j] - lower[j])
-        b = abs(upper[j] - center[j])
-        far = a if a > b else b
-        if not far < math.inf:
-            return math.nan if far != far else math.inf
-        if far > top:
-            top = far
-    r2 = 0.0
-    if top <= 1e150:
-        for j in range(n):
-            a = center[j] - lower[j]
-            b = upper[j] - center[j]
-            r2 += max(a * a, b * b)
-    else:
-        s = 0.0
-        for j in range(n):
-            a = abs(center[j] - lower[j]) / top
-            b = abs(upper[j] - center[j]) / top
-            s += max(a * a, b * b)
-        r2 = top * (top * s)
-    return r2 * (1.0 + margin)
 
 
 def prior_ball(lower, upper, center=None, margin=config.PRIOR_BALL_MARGIN):
