@@ -132,7 +132,7 @@ def _bit(f):
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _refine(x, incx, A, b, n, work):
+def _refine(x, incx, A, b, n, work, cap):
     # one Newton step on the n facets of a simple vertex: x += A_F^-1 (b_F - A_F x); not taken
     # when every residual is within the rounding of its own evaluation (4 u (|b_f| + |a_f|'|x|)):
     # the step would then only move x by rounding noise
@@ -162,17 +162,26 @@ def _refine(x, incx, A, b, n, work):
         return
     if _solve_in_place(Mx, r[:n].reshape((n, 1)), n):
         for j in range(n):
+            if not abs(r[j]) <= cap:
+                # a large step: the facets are nearly dependent and the step no more accurate
+                # than the conservative crossing; x is kept
+                return
+        for j in range(n):
             x[j] += r[j]
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False, inline="always")
-def _new_vertex(V, Vb, incb, zw, W, s, u, wv, k, n, fw, fb):
-    # the point where the edge [u, wv] crosses the hyperplane, on Z = zw[:W] and the new facet
+def _new_vertex(V, Vb, incb, zw, W, s, u, wv, k, n, fw, fb, err):
+    # the point where the edge [u, wv] crosses the hyperplane, on Z = zw[:W] and the new facet;
+    # s[u] < 0 < s[wv] are each known to within err: the crossing is at most at
+    # t = (err - s[u]) / (s[wv] - s[u]) along the edge, and it is put there (outwards)
     su = s[u]
     sw = s[wv]
-    den = sw - su
+    t = (err - su) / (sw - su)
+    if t > 1.0:
+        t = 1.0
     for j in range(n):
-        Vb[k, j] = (sw * V[u, j] - su * V[wv, j]) / den
+        Vb[k, j] = V[u, j] + t * (V[wv, j] - V[u, j])
     for w in range(W):
         incb[k, w] = zw[w]
     incb[k, fw] |= fb
@@ -243,12 +252,28 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
     n = V.shape[1]
     W = inc.shape[1]
     vcap = V.shape[0]
-    n_in = 0
-    n_out = 0
     for i in range(nv):
         t = -beta
         for j in range(n):
             t += a[j] * V[i, j]
+        s[i] = t
+    # no vertex is left undecided: while some |s_i - delta| <= tau, the side moves out
+    # (delta grows) until those vertices are inside by more than tau; every vertex is then
+    # strictly inside or strictly outside, the step is the generic one (no vertex on the new
+    # hyperplane, whose incidence would be a guess) and the result an outer bound
+    delta = 0.0
+    moved = True
+    while moved:
+        moved = False
+        for i in range(nv):
+            t = s[i] - delta
+            if t >= -tol and t <= tol:
+                delta = s[i] + 2.0 * tol
+                moved = True
+    n_in = 0
+    n_out = 0
+    for i in range(nv):
+        t = s[i] - delta
         s[i] = t
         if t > tol:
             n_out += 1
@@ -256,24 +281,9 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
             n_in += 1
     if n_out == 0:
         return NO_INFORMATION, nv
-    if n_in == 0 and n_out < nv:
-        # only vertices on the hyperplane would remain (the set would be flat, e.g. every
-        # strip through the truth): relax the side by 3 tau, so that they are inside and the
-        # set stays full-dimensional, a sliver 3 tau thick (still an outer bound)
-        beta += 3.0 * tol
-        n_in = 0
-        n_out = 0
-        for i in range(nv):
-            t = s[i] - 3.0 * tol
-            s[i] = t
-            if t > tol:
-                n_out += 1
-            elif t < -tol:
-                n_in += 1
-        if n_out == 0:
-            return UNRESOLVED, nv
     if n_in == 0:
         return UNRESOLVED, nv
+    beta += delta
     fslot = -1
     for f in range(alive.shape[0]):
         if alive[f] == 0:
@@ -283,6 +293,8 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
         return FULL_FACETS, nv
     fw = fslot >> 6
     fb = _bit(fslot)
+    # the error allowed for each s_i: the rounding of a'v - beta, with the scale kappa = tol / VERTEX_RTOL
+    err = _ROUNDING_GUARD * (n + 2) * _UNIT_ROUNDOFF * (tol / _VERTEX_RTOL)
     # lists of inside and outside vertices
     pi = 0
     po = vcap
@@ -383,7 +395,7 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
                         continue
                     if k >= vcap:
                         return FULL_VERTICES, nv
-                    k = _new_vertex(V, Vb, incb, zw, W, s, u, wv, k, n, fw, fb)
+                    k = _new_vertex(V, Vb, incb, zw, W, s, u, wv, k, n, fw, fb, err)
             continue
         for qi in range(pi):
             u = idx[qi]
@@ -423,19 +435,24 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
                         continue
             if k >= vcap:
                 return FULL_VERTICES, nv
-            k = _new_vertex(V, Vb, incb, zw, W, s, u, wv, k, n, fw, fb)
+            k = _new_vertex(V, Vb, incb, zw, W, s, u, wv, k, n, fw, fb, err)
     # the new facet
     for j in range(n):
         A[fslot, j] = a[j]
     b[fslot] = beta
     alive[fslot] = 1
-    # Newton step for the new simple vertices
+    # Newton step for the new simple vertices (steps larger than 1e-13 of the vertices' scale
+    # refused: nearly dependent facets)
+    amax = 0.0
+    for j in range(n):
+        amax = max(amax, abs(a[j]))
+    cap = 0.1 * tol / amax
     for i in range(n_kept, k):
         cnt = 0
         for w in range(W):
             cnt += _popcount(incb[i, w])
         if cnt == n:
-            _refine(Vb[i], incb[i], A, b, n, work)
+            _refine(Vb[i], incb[i], A, b, n, work, cap)
     # Consistency (the combinatorics can be misled by vertices closer than tau, e.g. where
     # many strips meet at the truth): every vertex is on >= n facets; the new facet has >= n
     # vertices; an old facet with a vertex strictly inside the half-space stays a facet.

@@ -358,3 +358,61 @@ def ref_vertices(A, b, tol=1e-9):
             if not any(_np.allclose(x, v, atol=1e-8) for v in out):
                 out.append(x)
     return _np.array(out)
+
+
+def ref_exact_vertices(A, b, lower, upper):
+    r"""Vertices of ``{lower <= x <= upper, A x <= b}`` in exact rational arithmetic (``fractions.Fraction``).
+
+    Every float is converted exactly; the box's ``2^n`` corners are cut by each row
+    in turn (double description, Motzkin et al. 1953) with exact signs and the
+    combinatorial adjacency test on exact incidences (``u, w`` adjacent when no
+    other vertex lies on every row that both lie on): no tolerance anywhere.
+    Returns a list of tuples of Fractions (empty if the set is empty).
+    """
+    import itertools
+    from fractions import Fraction as Fr
+
+    lower = [Fr(float(x)) for x in lower]
+    upper = [Fr(float(x)) for x in upper]
+    n = len(lower)
+    rows = []
+    for j in range(n):
+        e = [Fr(0)] * n
+        e[j] = Fr(1)
+        rows.append((tuple(e), upper[j]))
+        e = [Fr(0)] * n
+        e[j] = Fr(-1)
+        rows.append((tuple(e), -lower[j]))
+    for a, bb in zip(_np.asarray(A, float), _np.asarray(b, float)):
+        rows.append((tuple(Fr(float(x)) for x in a), Fr(float(bb))))
+    verts = []
+    for corner in itertools.product(*[(lower[j], upper[j]) for j in range(n)]):
+        verts.append(corner)
+    inc = [frozenset(f for f, (a, bb) in enumerate(rows[:2 * n]) if sum(x * y for x, y in zip(a, v)) == bb)
+           for v in verts]
+    for f in range(2 * n, len(rows)):
+        a, bb = rows[f]
+        s = [sum(x * y for x, y in zip(a, v)) - bb for v in verts]
+        if all(t <= 0 for t in s):
+            # redundant here: still recorded as an incidence where it is tight
+            inc = [z | {f} if t == 0 else z for z, t in zip(inc, s)]
+            continue
+        keep = [i for i, t in enumerate(s) if t <= 0]
+        if not keep:
+            return []
+        nv, ninc = [], []
+        for i in keep:
+            nv.append(verts[i])
+            ninc.append(inc[i] | {f} if s[i] == 0 else inc[i])
+        for u in (i for i, t in enumerate(s) if t < 0):
+            for w in (i for i, t in enumerate(s) if t > 0):
+                Z = inc[u] & inc[w]
+                if len(Z) < n - 1:
+                    continue
+                if any(Z <= inc[v] for v in range(len(verts)) if v != u and v != w):
+                    continue
+                su, sw = s[u], s[w]
+                nv.append(tuple((sw * x - su * y) / (sw - su) for x, y in zip(verts[u], verts[w])))
+                ninc.append(Z | {f})
+        verts, inc = nv, ninc
+    return verts
