@@ -147,7 +147,7 @@ def _refine(x, incx, A, b, n, work, cap):
             f = w * 64 + _ctz(word)
             word &= word - _ONE
             if k >= n:
-                return
+                return False
             s = b[f]
             sc = abs(b[f])
             for j in range(n):
@@ -159,15 +159,16 @@ def _refine(x, incx, A, b, n, work, cap):
                 settled = False
             k += 1
     if k != n or settled:
-        return
+        return False
     if _solve_in_place(Mx, r[:n].reshape((n, 1)), n):
         for j in range(n):
             if not abs(r[j]) <= cap:
                 # a large step: the facets are nearly dependent and the step no more accurate
                 # than the conservative crossing; x is kept
-                return
+                return True
         for j in range(n):
             x[j] += r[j]
+    return False
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False, inline="always")
@@ -211,8 +212,86 @@ def _only_pair(zw, W, R0, VW, nw, nv, u, wv):
     return True
 
 
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _two_sum(x, y):
+    # x + y = t + e exactly (Knuth)
+    t = x + y
+    z = t - x
+    return t, (x - (t - z)) + (y - z)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _two_prod(x, y):
+    # x y = p + e exactly (Dekker's split; the caller rules out overflow and underflow)
+    p = x * y
+    c = 134217729.0 * x
+    xh = c - (c - x)
+    xl = x - xh
+    c = 134217729.0 * y
+    yh = c - (c - y)
+    yl = y - yh
+    return p, xl * yl - (((p - xh * yh) - xl * yh) - xh * yl)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _grow(buf, m, g):
+    # add g to the non-overlapping expansion buf[:m] (Shewchuk's grow-expansion): exact
+    for c in range(m):
+        g, h = _two_sum(g, buf[c])
+        buf[c] = h
+    buf[m] = g
+    return m + 1
+
+
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
+def _exact_sum(arow, x, beta, n, buf):
+    # arow'x - beta in exact arithmetic: the 2n + 1 terms (products split exactly) summed
+    # exactly into an expansion in buf (2n + 1 entries, increasing magnitudes); returns
+    # (ok, value) with value of the exact sum's sign (zero only when the sum is), rounded;
+    # ok False when a product could overflow or underflow (not decided)
+    m = 0
+    for j in range(n):
+        xv = arow[j]
+        yv = x[j]
+        p = xv * yv
+        if p != 0.0 and not (1e-280 < abs(p) < 1e280 and abs(xv) < 1e280 and abs(yv) < 1e280):
+            return False, 0.0
+        p, e = _two_prod(xv, yv)
+        m = _grow(buf, m, p)
+        m = _grow(buf, m, e)
+    if not abs(beta) < 1e280:
+        return False, 0.0
+    m = _grow(buf, m, -beta)
+    t = 0.0
+    for c in range(m):
+        t += buf[c]
+    return True, t
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _exact_slack(V, inc, i, A, b, alive, a, beta, n, buf):
+    # (ok, a'v_i - beta exactly, rounded with its sign): ok when v_i is exactly the vertex of
+    # its facets (>= n of them, each residual exactly zero); buf holds 2n + 1 entries
+    W = inc.shape[1]
+    k = 0
+    for w in range(W):
+        word = inc[i, w]
+        while word != _ZERO:
+            f = w * 64 + _ctz(word)
+            word &= word - _ONE
+            if alive[f] == 0:
+                return False, 0.0
+            ok, r = _exact_sum(A[f], V[i], b[f], n, buf)
+            if not ok or r != 0.0:
+                return False, 0.0
+            k += 1
+    if k < n:
+        return False, 0.0
+    return _exact_sum(a, V[i], beta, n, buf)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work, meta):
     r"""Intersect the polytope with the half-space :math:`a^\top\theta \le \beta` (one double-description step).
 
     Parameters
@@ -239,8 +318,11 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
         of the inside vertices, one of candidates and ``n`` offsets. With only the first
         ``W + 64 W`` words the edges are found by the pair loop alone (same
         result, slower).
-    work : float64 array (n^2 + n,)
-        Scratch of the refinement.
+    work : float64 array (n^2 + 2n + 1,)
+        Scratch of the refinement and of the exact sums.
+    meta : int64 array (3,)
+        Counters, incremented on ``UPDATED``: ``meta[1]`` sides moved out (an undecided
+        vertex, or a flat result), ``meta[2]`` Newton steps refused.
 
     Returns
     -------
@@ -257,33 +339,54 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
         for j in range(n):
             t += a[j] * V[i, j]
         s[i] = t
-    # no vertex is left undecided: while some |s_i - delta| <= tau, the side moves out
-    # (delta grows) until those vertices are inside by more than tau; every vertex is then
-    # strictly inside or strictly outside, the step is the generic one (no vertex on the new
-    # hyperplane, whose incidence would be a guess) and the result an outer bound
+    # A vertex with |s_i| <= tau is undecided, unless it is exactly the vertex of its facets
+    # (their residuals exactly zero, by error-free sums: _exact_slack): then s_i is computed
+    # exactly and its sign decides (zero: on the new facet). If an undecided vertex remains,
+    # or no vertex would be strictly inside (a flat set), the side moves out: delta grows
+    # until every vertex is inside or outside by more than tau. Either way every vertex is
+    # classified by a certain sign (s_i < 0 inside, s_i = 0 on, s_i > 0 outside), so no
+    # incidence is a guess; the result is an outer bound of the exact cut.
     delta = 0.0
-    moved = True
-    while moved:
-        moved = False
-        for i in range(nv):
-            t = s[i] - delta
-            if t >= -tol and t <= tol:
-                delta = s[i] + 2.0 * tol
-                moved = True
+    undecided = False
     n_in = 0
     n_out = 0
     for i in range(nv):
-        t = s[i] - delta
-        s[i] = t
-        if t > tol:
+        t = s[i]
+        if not (t > tol or t < -tol) and not undecided:
+            ok, t = _exact_slack(V, inc, i, A, b, alive, a, beta, n, work)
+            if ok:
+                s[i] = t
+            else:
+                undecided = True
+        if t > 0.0:
             n_out += 1
-        elif t < -tol:
+        elif t < 0.0:
             n_in += 1
-    if n_out == 0:
+    if n_out == 0 and not undecided:
         return NO_INFORMATION, nv
-    if n_in == 0:
-        return UNRESOLVED, nv
-    beta += delta
+    if undecided or n_in == 0:
+        moved = True
+        while moved:
+            moved = False
+            for i in range(nv):
+                t = s[i] - delta
+                if t >= -tol and t <= tol:
+                    delta = s[i] + 2.0 * tol
+                    moved = True
+        n_in = 0
+        n_out = 0
+        for i in range(nv):
+            t = s[i] - delta
+            s[i] = t
+            if t > tol:
+                n_out += 1
+            elif t < -tol:
+                n_in += 1
+        if n_out == 0:
+            return NO_INFORMATION, nv
+        if n_in == 0:
+            return UNRESOLVED, nv
+        beta += delta
     fslot = -1
     for f in range(alive.shape[0]):
         if alive[f] == 0:
@@ -299,21 +402,21 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
     pi = 0
     po = vcap
     for i in range(nv):
-        if s[i] < -tol:
+        if s[i] < 0.0:
             idx[pi] = i
             pi += 1
-        elif s[i] > tol:
+        elif s[i] > 0.0:
             idx[po] = i
             po += 1
     # kept vertices (inside and on)
     k = 0
     for i in range(nv):
-        if s[i] <= tol:
+        if s[i] <= 0.0:
             for j in range(n):
                 Vb[k, j] = V[i, j]
             for w in range(W):
                 incb[k, w] = inc[i, w]
-            if s[i] >= -tol:
+            if s[i] == 0.0:
                 incb[k, fw] |= fb
             k += 1
     n_kept = k
@@ -447,12 +550,13 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
     for j in range(n):
         amax = max(amax, abs(a[j]))
     cap = 0.1 * tol / amax
+    refused = 0
     for i in range(n_kept, k):
         cnt = 0
         for w in range(W):
             cnt += _popcount(incb[i, w])
-        if cnt == n:
-            _refine(Vb[i], incb[i], A, b, n, work, cap)
+        if cnt == n and _refine(Vb[i], incb[i], A, b, n, work, cap):
+            refused += 1
     # Consistency (the combinatorics can be misled by vertices closer than tau, e.g. where
     # many strips meet at the truth): every vertex is on >= n facets; the new facet has >= n
     # vertices; an old facet with a vertex strictly inside the half-space stays a facet.
@@ -521,6 +625,9 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
             V[i, j] = Vb[i, j]
         for w in range(W):
             inc[i, w] = incb[i, w]
+    if delta > 0.0:
+        meta[1] += 1
+    meta[2] += refused
     return UPDATED, k
 
 
@@ -624,7 +731,7 @@ def vp_update(V, inc, meta, A, b, alive, vmax, phi, y, bound, inflation, Vb, inc
     applied = False
     unresolved = False
     if cut_hi:
-        code, k = cut(V, inc, nv, A, b, alive, phi, dhi, tol, Vb, incb, s, idx, zw, work)
+        code, k = cut(V, inc, nv, A, b, alive, phi, dhi, tol, Vb, incb, s, idx, zw, work, meta)
         if code == UPDATED:
             nv = k
             meta[0] = k
@@ -636,7 +743,7 @@ def vp_update(V, inc, meta, A, b, alive, vmax, phi, y, bound, inflation, Vb, inc
     if cut_lo:
         for j in range(n):
             neg[j] = -phi[j]
-        code, k = cut(V, inc, nv, A, b, alive, neg, -dlo, tol, Vb, incb, s, idx, zw, work)
+        code, k = cut(V, inc, nv, A, b, alive, neg, -dlo, tol, Vb, incb, s, idx, zw, work, meta)
         if code == UPDATED:
             nv = k
             meta[0] = k
@@ -712,7 +819,7 @@ def set_box(lower, upper, vcap, n_words):
     A[n:2 * n] = -np.eye(n)
     bb[n:2 * n] = -lower
     alive[:2 * n] = 1
-    meta = np.array([nv], dtype=np.int64)
+    meta = np.array([nv, 0, 0], dtype=np.int64)
     vmax = np.concatenate([np.maximum(np.abs(lower), np.abs(upper)), lower, upper])
     return V, inc, meta, A, bb, alive, vmax
 
@@ -908,7 +1015,7 @@ def vp_rebuild(V, inc, meta, A, b, alive, vmax, Af, bf, alivef, lower, upper, Vb
         for j in range(n):
             mag += abs(Af[f, j]) * scale_x
         tol = _VERTEX_RTOL * mag
-        code, k = cut(V, inc, nv, A, b, alive, Af[f], bf[f], tol, Vb, incb, s, idx, zw, work)
+        code, k = cut(V, inc, nv, A, b, alive, Af[f], bf[f], tol, Vb, incb, s, idx, zw, work, meta)
         if code == UPDATED:
             nv = k
         elif code == FULL_VERTICES or code == FULL_FACETS:

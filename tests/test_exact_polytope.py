@@ -8,7 +8,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from reference import ref_vertices
+from reference import ref_exact_vertices, ref_vertices
+from test_exact_polytope_degenerate import exact_check
 from setmembership import (Box, ExactPolytopeEstimator, InconsistentDataError, ParallelotopeEstimator,
                            PolytopeEstimator, Status)
 from setmembership import _vertex_kernels as vk
@@ -103,7 +104,11 @@ def test_degenerate_strips():
     # a strip whose sides pass exactly through box corners (x + y + z = +-1)
     assert est.update(np.array([1.0, 1.0, 1.0]), 0.0, 1.0) == Status.UPDATED
     V = est.vertices
-    assert (np.abs(V.sum(axis=1)) <= 1 + 1e-9).all() and len(V) == 6  # no near-duplicates
+    assert (np.abs(V.sum(axis=1)) <= 1 + 1e-9).all()
+    # the sides are 4(n+2) units of roundoff beyond the corners (the data's rounding): the corners
+    # are exact, their slacks are decided exactly (strictly inside), and the cut corners leave
+    # three vertices each, next to them: the 12 vertices of the exact set of the facets
+    assert len(V) == len(ref_exact_vertices(*est.facets, *box(3, 1.0))) == 12 and est.n_moved_sides == 0
     # parallel to a facet, duplicated, nearly parallel
     for phi, yy, g in [([1.0, 0, 0], 0.5, 0.5), ([1.0, 0, 0], 0.5, 0.5), ([1.0, 1e-13, 0], 0.5, 0.5),
                        ([0, 0, 1.0], 0.0, 0.3), ([0, 1e-9, 1.0], 0.0, 0.3)]:
@@ -117,8 +122,11 @@ def test_degenerate_strips():
     lo, hi = est.predict_interval(np.array([0.0, 0.0, 1.0]))
     assert est.update(np.array([0.0, 0.0, 1.0]), hi + 0.1, 0.1) in (Status.UNRESOLVED, Status.NO_INFORMATION)
     assert est.volume() > 0
-    ref = ref_vertices(*est.facets)
-    same_points(est.vertices, ref, 1e-7)  # facets 1e-9 from parallel: vertices conditioned ~1e9
+    # facets 1e-9 from parallel: crossings conditioned ~1e9, put outwards by their rounding bound
+    # (the Newton steps refused); every exact vertex of the facets is within the vertices' hull
+    problems, n_exact = exact_check(est, np.zeros(3), *box(3, 1.0), np.random.default_rng(0))
+    assert not problems and n_exact == est.n_vertices and est.n_refused_refinements > 0
+    same_points(est.vertices, ref_vertices(*est.facets), 1e-5)
 
 
 def test_noise_at_the_bound_badly_scaled_columns():

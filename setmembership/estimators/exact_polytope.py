@@ -211,7 +211,7 @@ class ExactPolytopeEstimator(_RecursiveSet):
         self._s = np.empty(vcap)
         self._idx = np.empty(2 * vcap, dtype=np.int64)
         self._zw = np.empty(words + 64 * words + (64 * words + 2) * (-(-vcap // 64)) + n, dtype=np.uint64)
-        self._work = np.empty(n * n + n)
+        self._work = np.empty(n * n + 2 * n + 1)
         self._neg = np.empty(n)
 
     def _grow(self, code):
@@ -410,6 +410,8 @@ class ExactPolytopeEstimator(_RecursiveSet):
     def __setstate__(self, d):
         d = dict(d)
         Vs, incs, vcap = d.pop("_V"), d.pop("_inc"), d.pop("_vcap")
+        if d["_meta"].shape[0] < 3:  # pickled before the counters of the conservative steps
+            d["_meta"] = np.concatenate([d["_meta"], np.zeros(3 - d["_meta"].shape[0], np.int64)])
         self.__dict__.update(d)
         V = np.zeros((vcap, self._n))
         V[:Vs.shape[0]] = Vs
@@ -426,6 +428,16 @@ class ExactPolytopeEstimator(_RecursiveSet):
     def outer_bound(self):
         """The parallelotope that took over after a fall-back, else ``None``."""
         return self._par
+
+    @property
+    def n_moved_sides(self):
+        """Cutting sides moved outwards because a vertex was within the classification tolerance (see the notes)."""
+        return int(self._meta[1])
+
+    @property
+    def n_refused_refinements(self):
+        """New vertices whose Newton refinement was refused (nearly dependent facets; see the notes)."""
+        return int(self._meta[2])
 
     @property
     def n_vertices(self):
