@@ -20,11 +20,20 @@ representation (:func:`cut`), by one double-description step (Motzkin et al.,
 1953; Fukuda and Prodon, 1996):
 
 * the signed distances :math:`s_i = a^\top v_i - \beta` split the vertices
-  into inside (:math:`s_i < -\tau`), on (:math:`|s_i| \le \tau`) and outside;
+  into inside (:math:`s_i < 0`), on (:math:`s_i = 0`) and outside, each by a
+  certain sign: :math:`|s_i| > \tau`, or, for a vertex that is exactly the
+  vertex of its facets (residuals exactly zero), the exact sign of
+  :math:`s_i` (error-free products and sums). When a vertex is still
+  undecided, or no vertex would stay strictly inside, the side moves outwards
+  (:math:`\beta \leftarrow \beta + \delta`) until every vertex is inside or
+  outside by more than :math:`\tau` (counted in ``meta[1]``);
 * inside and on vertices are kept (on ones get the new facet's bit);
 * every *edge* from an inside vertex :math:`u` to an outside vertex :math:`w`
-  gives the new vertex :math:`(s_w u - s_u w)/(s_w - s_u)`, on the facets
-  :math:`Z = F(u) \cap F(w)` and the new one. :math:`u, w` are adjacent
+  gives the new vertex :math:`u + t(w - u)`, :math:`t = (e - s_u)/(s_w - s_u)`
+  (at most 1; :math:`e = 4(n+2)u\kappa` bounds the rounding of each
+  :math:`s`, so :math:`t` is the far end of the crossing's uncertainty and a
+  poorly determined crossing, on an edge nearly parallel to the side, is put
+  outwards), on the facets :math:`Z = F(u) \cap F(w)` and the new one. :math:`u, w` are adjacent
   exactly when no other vertex lies on all of :math:`Z` (the combinatorial
   test; :math:`|Z| \ge n - 1` is checked first, with bit counts). When
   :math:`|Z| = n - 1` and :math:`u` or :math:`w` is simple (on exactly ``n``
@@ -39,20 +48,20 @@ representation (:func:`cut`), by one double-description step (Motzkin et al.,
   (simple polytopes of about 1000 vertices, a cut removing about 100 of
   them) the pair loop was the step's cost;
 * a new vertex on exactly ``n`` facets is refined by one Newton step on those
-  facets' equations (so that its error does not accumulate over the cuts),
-  and its incidence is completed with the other facets it meets within the
-  tolerance (in a degenerate set it may meet more than ``n``);
+  facets' equations (so that its error does not accumulate over the cuts);
+  a step larger than :math:`10^{-13}` of the scale is refused (nearly
+  dependent facets: it is then no more accurate than the crossing; counted in
+  ``meta[2]``);
 * facets left with fewer than ``n`` vertices are not facets any more
   (redundant): their slots are freed.
 
 Redundant constraints therefore disappear by construction, and the facet
-list stays minimal. Everything is decided on the combinatorics except the
-classification of the vertices, which uses the tolerance
-:math:`\tau = \text{VERTEX\_RTOL}\,(|\beta| + \sum_j |a_j| \max_i |v_{ij}|)`;
-a side that would leave only vertices on the hyperplane (the set would
-become flat) is relaxed by :math:`3\tau`, and one that would leave none is
-not applied; this keeps the set full-dimensional and an outer bound of the
-exact set.
+list stays minimal. Everything is decided on the combinatorics and on certain
+signs; where a sign is not certain the step enlarges the set (a side moved
+out, a crossing put outwards), so the vertices are those of an outer bound of
+the exact set. :math:`\tau = \text{VERTEX\_RTOL}\,(|\beta| + \sum_j |a_j|
+\max_i |v_{ij}|)` and :math:`\kappa = \tau / \text{VERTEX\_RTOL}`; a side
+that would leave no vertex is not applied.
 
 Conventions as in :mod:`setmembership.kernels`: explicit loops, status codes,
 no exceptions, no allocation (scratch arrays are passed in).

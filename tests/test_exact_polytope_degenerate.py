@@ -27,7 +27,32 @@ def _exact_dot(a, x):
     return sum(Fr(float(p)) * Fr(float(q)) for p, q in zip(a, x))
 
 
+def _consistent(phi, y, gamma, theta):
+    """``y`` moved towards ``phi' theta`` by units in the last place until ``|y - phi' theta| <= gamma`` exactly.
+
+    The noise is then at the bound as nearly as float64 allows, and the truth is in the strip
+    in exact arithmetic (``y = phi' theta + gamma`` rounded may miss it by half a unit of ``y``).
+    """
+    t = _exact_dot(phi, theta)
+    g = Fr(float(gamma))
+    for _ in range(8):
+        if abs(Fr(float(y)) - t) <= g:
+            return phi, y, gamma
+        y = float(np.nextafter(y, float(t)))
+    # gamma below the rounding of phi' theta: the bound grows to the exact residual, rounded up
+    gamma = float(abs(Fr(float(y)) - t))
+    while Fr(gamma) < abs(Fr(float(y)) - t):
+        gamma = float(np.nextafter(gamma, np.inf))
+    return phi, y, max(gamma, 5e-324)
+
+
 def degenerate_strip(rng, est, theta, kind):
+    """One strip (see :func:`_degenerate_strip`), with the truth in it exactly."""
+    phi, y, gamma = _degenerate_strip(rng, est, theta, kind)
+    return _consistent(phi, y, gamma, theta)
+
+
+def _degenerate_strip(rng, est, theta, kind):
     """One strip ``(phi, y, gamma)`` consistent with ``theta`` (noise at ``+-gamma`` or inside), of a near-degenerate kind.
 
     * ``random``: a random regressor, the noise at ``+-gamma``;

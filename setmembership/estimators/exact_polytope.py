@@ -98,6 +98,10 @@ class ExactPolytopeEstimator(_RecursiveSet):
     n_rebuilds : int
         Drift steps (:meth:`predict`) whose vertices had to be rebuilt because
         the combinatorics changed (see the notes), since construction.
+    n_moved_sides, n_refused_refinements : int
+        Conservative decisions of the cuts since construction (see the notes):
+        sides moved outwards because a vertex was undecided, and Newton steps
+        refused on nearly dependent facets.
 
     Notes
     -----
@@ -106,14 +110,20 @@ class ExactPolytopeEstimator(_RecursiveSet):
     more than :math:`\tau = 10^{-12}\kappa`,
     :math:`\kappa = |y| + \gamma + \sum_j |\varphi_j|\max_v|v_j|`; a strip is
     inconsistent when it misses every vertex by more than
-    :math:`10^{-9}\kappa`; a side that would leave only vertices on it (a
-    flat set) is relaxed by :math:`3\tau` (kept as a facet, a sliver
-    :math:`3\tau` thick remains), and one that would leave no vertex is not
-    applied (:attr:`Status.UNRESOLVED`). A vertex within :math:`\tau` of a
-    cutting hyperplane is kept as lying on it, so a sliver of that thickness
-    may be missed; :meth:`interval_hull` and :meth:`predict_interval` widen
+    :math:`10^{-9}\kappa`. A vertex within :math:`\tau` of a cutting
+    hyperplane is classified by the exact sign of :math:`a^\top v - \beta`
+    when it is exactly the vertex of its facets (residuals exactly zero,
+    error-free sums); otherwise, and when no vertex would stay strictly inside
+    (a flat set), the side is moved outwards until every vertex is inside or
+    outside by more than :math:`\tau` (:attr:`n_moved_sides`). A side that
+    would leave no vertex is not applied (:attr:`Status.UNRESOLVED`). An edge
+    crossing the side gives its new vertex at the far end of the crossing's
+    rounding uncertainty (outwards), and a Newton step larger than
+    :math:`10^{-13}` of the scale is refused (nearly dependent facets;
+    :attr:`n_refused_refinements`). So every decision is either certain or
+    enlarges the set. :meth:`interval_hull` and :meth:`predict_interval` widen
     the vertices' bounds by :math:`10^{-9}(\max_v |v_j| + \text{width}_j)`
-    for this and for the vertices' rounding. When a double-description step
+    for the vertices' rounding. When a double-description step
     finds its own result inconsistent (a vertex on fewer than ``n`` facets, a
     facet that should stay but has fewer than ``n`` vertices), that strip is
     applied by qhull instead (:attr:`n_repairs` counts these).
