@@ -98,6 +98,10 @@ class ExactPolytopeEstimator(_RecursiveSet):
     n_rebuilds : int
         Drift steps (:meth:`predict`) whose vertices had to be rebuilt because
         the combinatorics changed (see the notes), since construction.
+    n_moved_sides, n_refused_refinements : int
+        Conservative decisions of the cuts since construction (see the notes):
+        sides moved outwards because a vertex was undecided, and Newton steps
+        refused on nearly dependent facets.
 
     Notes
     -----
@@ -106,14 +110,20 @@ class ExactPolytopeEstimator(_RecursiveSet):
     more than :math:`\tau = 10^{-12}\kappa`,
     :math:`\kappa = |y| + \gamma + \sum_j |\varphi_j|\max_v|v_j|`; a strip is
     inconsistent when it misses every vertex by more than
-    :math:`10^{-9}\kappa`; a side that would leave only vertices on it (a
-    flat set) is relaxed by :math:`3\tau` (kept as a facet, a sliver
-    :math:`3\tau` thick remains), and one that would leave no vertex is not
-    applied (:attr:`Status.UNRESOLVED`). A vertex within :math:`\tau` of a
-    cutting hyperplane is kept as lying on it, so a sliver of that thickness
-    may be missed; :meth:`interval_hull` and :meth:`predict_interval` widen
+    :math:`10^{-9}\kappa`. A vertex within :math:`\tau` of a cutting
+    hyperplane is classified by the exact sign of :math:`a^\top v - \beta`
+    when it is exactly the vertex of its facets (residuals exactly zero,
+    error-free sums); otherwise, and when no vertex would stay strictly inside
+    (a flat set), the side is moved outwards until every vertex is inside or
+    outside by more than :math:`\tau` (:attr:`n_moved_sides`). A side that
+    would leave no vertex is not applied (:attr:`Status.UNRESOLVED`). An edge
+    crossing the side gives its new vertex at the far end of the crossing's
+    rounding uncertainty (outwards), and a Newton step larger than
+    :math:`10^{-13}` of the scale is refused (nearly dependent facets;
+    :attr:`n_refused_refinements`). So every decision is either certain or
+    enlarges the set. :meth:`interval_hull` and :meth:`predict_interval` widen
     the vertices' bounds by :math:`10^{-9}(\max_v |v_j| + \text{width}_j)`
-    for this and for the vertices' rounding. When a double-description step
+    for the vertices' rounding. When a double-description step
     finds its own result inconsistent (a vertex on fewer than ``n`` facets, a
     facet that should stay but has fewer than ``n`` vertices), that strip is
     applied by qhull instead (:attr:`n_repairs` counts these).
@@ -211,7 +221,7 @@ class ExactPolytopeEstimator(_RecursiveSet):
         self._s = np.empty(vcap)
         self._idx = np.empty(2 * vcap, dtype=np.int64)
         self._zw = np.empty(words + 64 * words + (64 * words + 2) * (-(-vcap // 64)) + n, dtype=np.uint64)
-        self._work = np.empty(n * n + n)
+        self._work = np.empty(n * n + 2 * n + 1)
         self._neg = np.empty(n)
 
     def _grow(self, code):
@@ -410,6 +420,8 @@ class ExactPolytopeEstimator(_RecursiveSet):
     def __setstate__(self, d):
         d = dict(d)
         Vs, incs, vcap = d.pop("_V"), d.pop("_inc"), d.pop("_vcap")
+        if d["_meta"].shape[0] < 3:  # pickled before the counters of the conservative steps
+            d["_meta"] = np.concatenate([d["_meta"], np.zeros(3 - d["_meta"].shape[0], np.int64)])
         self.__dict__.update(d)
         V = np.zeros((vcap, self._n))
         V[:Vs.shape[0]] = Vs
@@ -426,6 +438,16 @@ class ExactPolytopeEstimator(_RecursiveSet):
     def outer_bound(self):
         """The parallelotope that took over after a fall-back, else ``None``."""
         return self._par
+
+    @property
+    def n_moved_sides(self):
+        """Cutting sides moved outwards because a vertex was within the classification tolerance (see the notes)."""
+        return int(self._meta[1])
+
+    @property
+    def n_refused_refinements(self):
+        """New vertices whose Newton refinement was refused (nearly dependent facets; see the notes)."""
+        return int(self._meta[2])
 
     @property
     def n_vertices(self):

@@ -20,11 +20,20 @@ representation (:func:`cut`), by one double-description step (Motzkin et al.,
 1953; Fukuda and Prodon, 1996):
 
 * the signed distances :math:`s_i = a^\top v_i - \beta` split the vertices
-  into inside (:math:`s_i < -\tau`), on (:math:`|s_i| \le \tau`) and outside;
+  into inside (:math:`s_i < 0`), on (:math:`s_i = 0`) and outside, each by a
+  certain sign: :math:`|s_i| > \tau`, or, for a vertex that is exactly the
+  vertex of its facets (residuals exactly zero), the exact sign of
+  :math:`s_i` (error-free products and sums). When a vertex is still
+  undecided, or no vertex would stay strictly inside, the side moves outwards
+  (:math:`\beta \leftarrow \beta + \delta`) until every vertex is inside or
+  outside by more than :math:`\tau` (counted in ``meta[1]``);
 * inside and on vertices are kept (on ones get the new facet's bit);
 * every *edge* from an inside vertex :math:`u` to an outside vertex :math:`w`
-  gives the new vertex :math:`(s_w u - s_u w)/(s_w - s_u)`, on the facets
-  :math:`Z = F(u) \cap F(w)` and the new one. :math:`u, w` are adjacent
+  gives the new vertex :math:`u + t(w - u)`, :math:`t = (e - s_u)/(s_w - s_u)`
+  (at most 1; :math:`e = 4(n+2)u\kappa` bounds the rounding of each
+  :math:`s`, so :math:`t` is the far end of the crossing's uncertainty and a
+  poorly determined crossing, on an edge nearly parallel to the side, is put
+  outwards), on the facets :math:`Z = F(u) \cap F(w)` and the new one. :math:`u, w` are adjacent
   exactly when no other vertex lies on all of :math:`Z` (the combinatorial
   test; :math:`|Z| \ge n - 1` is checked first, with bit counts). When
   :math:`|Z| = n - 1` and :math:`u` or :math:`w` is simple (on exactly ``n``
@@ -39,20 +48,20 @@ representation (:func:`cut`), by one double-description step (Motzkin et al.,
   (simple polytopes of about 1000 vertices, a cut removing about 100 of
   them) the pair loop was the step's cost;
 * a new vertex on exactly ``n`` facets is refined by one Newton step on those
-  facets' equations (so that its error does not accumulate over the cuts),
-  and its incidence is completed with the other facets it meets within the
-  tolerance (in a degenerate set it may meet more than ``n``);
+  facets' equations (so that its error does not accumulate over the cuts);
+  a step larger than :math:`10^{-13}` of the scale is refused (nearly
+  dependent facets: it is then no more accurate than the crossing; counted in
+  ``meta[2]``);
 * facets left with fewer than ``n`` vertices are not facets any more
   (redundant): their slots are freed.
 
 Redundant constraints therefore disappear by construction, and the facet
-list stays minimal. Everything is decided on the combinatorics except the
-classification of the vertices, which uses the tolerance
-:math:`\tau = \text{VERTEX\_RTOL}\,(|\beta| + \sum_j |a_j| \max_i |v_{ij}|)`;
-a side that would leave only vertices on the hyperplane (the set would
-become flat) is relaxed by :math:`3\tau`, and one that would leave none is
-not applied; this keeps the set full-dimensional and an outer bound of the
-exact set.
+list stays minimal. Everything is decided on the combinatorics and on certain
+signs; where a sign is not certain the step enlarges the set (a side moved
+out, a crossing put outwards), so the vertices are those of an outer bound of
+the exact set. :math:`\tau = \text{VERTEX\_RTOL}\,(|\beta| + \sum_j |a_j|
+\max_i |v_{ij}|)` and :math:`\kappa = \tau / \text{VERTEX\_RTOL}`; a side
+that would leave no vertex is not applied.
 
 Conventions as in :mod:`setmembership.kernels`: explicit loops, status codes,
 no exceptions, no allocation (scratch arrays are passed in).
@@ -132,7 +141,7 @@ def _bit(f):
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _refine(x, incx, A, b, n, work):
+def _refine(x, incx, A, b, n, work, cap):
     # one Newton step on the n facets of a simple vertex: x += A_F^-1 (b_F - A_F x); not taken
     # when every residual is within the rounding of its own evaluation (4 u (|b_f| + |a_f|'|x|)):
     # the step would then only move x by rounding noise
@@ -147,7 +156,7 @@ def _refine(x, incx, A, b, n, work):
             f = w * 64 + _ctz(word)
             word &= word - _ONE
             if k >= n:
-                return
+                return False
             s = b[f]
             sc = abs(b[f])
             for j in range(n):
@@ -159,20 +168,30 @@ def _refine(x, incx, A, b, n, work):
                 settled = False
             k += 1
     if k != n or settled:
-        return
+        return False
     if _solve_in_place(Mx, r[:n].reshape((n, 1)), n):
         for j in range(n):
+            if not abs(r[j]) <= cap:
+                # a large step: the facets are nearly dependent and the step no more accurate
+                # than the conservative crossing; x is kept
+                return True
+        for j in range(n):
             x[j] += r[j]
+    return False
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False, inline="always")
-def _new_vertex(V, Vb, incb, zw, W, s, u, wv, k, n, fw, fb):
-    # the point where the edge [u, wv] crosses the hyperplane, on Z = zw[:W] and the new facet
+def _new_vertex(V, Vb, incb, zw, W, s, u, wv, k, n, fw, fb, err):
+    # the point where the edge [u, wv] crosses the hyperplane, on Z = zw[:W] and the new facet;
+    # s[u] < 0 < s[wv] are each known to within err: the crossing is at most at
+    # t = (err - s[u]) / (s[wv] - s[u]) along the edge, and it is put there (outwards)
     su = s[u]
     sw = s[wv]
-    den = sw - su
+    t = (err - su) / (sw - su)
+    if t > 1.0:
+        t = 1.0
     for j in range(n):
-        Vb[k, j] = (sw * V[u, j] - su * V[wv, j]) / den
+        Vb[k, j] = V[u, j] + t * (V[wv, j] - V[u, j])
     for w in range(W):
         incb[k, w] = zw[w]
     incb[k, fw] |= fb
@@ -202,8 +221,86 @@ def _only_pair(zw, W, R0, VW, nw, nv, u, wv):
     return True
 
 
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _two_sum(x, y):
+    # x + y = t + e exactly (Knuth)
+    t = x + y
+    z = t - x
+    return t, (x - (t - z)) + (y - z)
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _two_prod(x, y):
+    # x y = p + e exactly (Dekker's split; the caller rules out overflow and underflow)
+    p = x * y
+    c = 134217729.0 * x
+    xh = c - (c - x)
+    xl = x - xh
+    c = 134217729.0 * y
+    yh = c - (c - y)
+    yl = y - yh
+    return p, xl * yl - (((p - xh * yh) - xl * yh) - xh * yl)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def _grow(buf, m, g):
+    # add g to the non-overlapping expansion buf[:m] (Shewchuk's grow-expansion): exact
+    for c in range(m):
+        g, h = _two_sum(g, buf[c])
+        buf[c] = h
+    buf[m] = g
+    return m + 1
+
+
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
+def _exact_sum(arow, x, beta, n, buf):
+    # arow'x - beta in exact arithmetic: the 2n + 1 terms (products split exactly) summed
+    # exactly into an expansion in buf (2n + 1 entries, increasing magnitudes); returns
+    # (ok, value) with value of the exact sum's sign (zero only when the sum is), rounded;
+    # ok False when a product could overflow or underflow (not decided)
+    m = 0
+    for j in range(n):
+        xv = arow[j]
+        yv = x[j]
+        p = xv * yv
+        if p != 0.0 and not (1e-280 < abs(p) < 1e280 and abs(xv) < 1e280 and abs(yv) < 1e280):
+            return False, 0.0
+        p, e = _two_prod(xv, yv)
+        m = _grow(buf, m, p)
+        m = _grow(buf, m, e)
+    if not abs(beta) < 1e280:
+        return False, 0.0
+    m = _grow(buf, m, -beta)
+    t = 0.0
+    for c in range(m):
+        t += buf[c]
+    return True, t
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _exact_slack(V, inc, i, A, b, alive, a, beta, n, buf):
+    # (ok, a'v_i - beta exactly, rounded with its sign): ok when v_i is exactly the vertex of
+    # its facets (>= n of them, each residual exactly zero); buf holds 2n + 1 entries
+    W = inc.shape[1]
+    k = 0
+    for w in range(W):
+        word = inc[i, w]
+        while word != _ZERO:
+            f = w * 64 + _ctz(word)
+            word &= word - _ONE
+            if alive[f] == 0:
+                return False, 0.0
+            ok, r = _exact_sum(A[f], V[i], b[f], n, buf)
+            if not ok or r != 0.0:
+                return False, 0.0
+            k += 1
+    if k < n:
+        return False, 0.0
+    return _exact_sum(a, V[i], beta, n, buf)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work, meta):
     r"""Intersect the polytope with the half-space :math:`a^\top\theta \le \beta` (one double-description step).
 
     Parameters
@@ -230,8 +327,11 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
         of the inside vertices, one of candidates and ``n`` offsets. With only the first
         ``W + 64 W`` words the edges are found by the pair loop alone (same
         result, slower).
-    work : float64 array (n^2 + n,)
-        Scratch of the refinement.
+    work : float64 array (n^2 + 2n + 1,)
+        Scratch of the refinement and of the exact sums.
+    meta : int64 array (3,)
+        Counters, incremented on ``UPDATED``: ``meta[1]`` sides moved out (an undecided
+        vertex, or a flat result), ``meta[2]`` Newton steps refused.
 
     Returns
     -------
@@ -243,37 +343,59 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
     n = V.shape[1]
     W = inc.shape[1]
     vcap = V.shape[0]
-    n_in = 0
-    n_out = 0
     for i in range(nv):
         t = -beta
         for j in range(n):
             t += a[j] * V[i, j]
         s[i] = t
-        if t > tol:
+    # A vertex with |s_i| <= tau is undecided, unless it is exactly the vertex of its facets
+    # (their residuals exactly zero, by error-free sums: _exact_slack): then s_i is computed
+    # exactly and its sign decides (zero: on the new facet). If an undecided vertex remains,
+    # or no vertex would be strictly inside (a flat set), the side moves out: delta grows
+    # until every vertex is inside or outside by more than tau. Either way every vertex is
+    # classified by a certain sign (s_i < 0 inside, s_i = 0 on, s_i > 0 outside), so no
+    # incidence is a guess; the result is an outer bound of the exact cut.
+    delta = 0.0
+    undecided = False
+    n_in = 0
+    n_out = 0
+    for i in range(nv):
+        t = s[i]
+        if not (t > tol or t < -tol) and not undecided:
+            ok, t = _exact_slack(V, inc, i, A, b, alive, a, beta, n, work)
+            if ok:
+                s[i] = t
+            else:
+                undecided = True
+        if t > 0.0:
             n_out += 1
-        elif t < -tol:
+        elif t < 0.0:
             n_in += 1
-    if n_out == 0:
+    if n_out == 0 and not undecided:
         return NO_INFORMATION, nv
-    if n_in == 0 and n_out < nv:
-        # only vertices on the hyperplane would remain (the set would be flat, e.g. every
-        # strip through the truth): relax the side by 3 tau, so that they are inside and the
-        # set stays full-dimensional, a sliver 3 tau thick (still an outer bound)
-        beta += 3.0 * tol
+    if undecided or n_in == 0:
+        moved = True
+        while moved:
+            moved = False
+            for i in range(nv):
+                t = s[i] - delta
+                if t >= -tol and t <= tol:
+                    delta = s[i] + 2.0 * tol
+                    moved = True
         n_in = 0
         n_out = 0
         for i in range(nv):
-            t = s[i] - 3.0 * tol
+            t = s[i] - delta
             s[i] = t
             if t > tol:
                 n_out += 1
             elif t < -tol:
                 n_in += 1
         if n_out == 0:
+            return NO_INFORMATION, nv
+        if n_in == 0:
             return UNRESOLVED, nv
-    if n_in == 0:
-        return UNRESOLVED, nv
+        beta += delta
     fslot = -1
     for f in range(alive.shape[0]):
         if alive[f] == 0:
@@ -283,25 +405,27 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
         return FULL_FACETS, nv
     fw = fslot >> 6
     fb = _bit(fslot)
+    # the error allowed for each s_i: the rounding of a'v - beta, with the scale kappa = tol / VERTEX_RTOL
+    err = _ROUNDING_GUARD * (n + 2) * _UNIT_ROUNDOFF * (tol / _VERTEX_RTOL)
     # lists of inside and outside vertices
     pi = 0
     po = vcap
     for i in range(nv):
-        if s[i] < -tol:
+        if s[i] < 0.0:
             idx[pi] = i
             pi += 1
-        elif s[i] > tol:
+        elif s[i] > 0.0:
             idx[po] = i
             po += 1
     # kept vertices (inside and on)
     k = 0
     for i in range(nv):
-        if s[i] <= tol:
+        if s[i] <= 0.0:
             for j in range(n):
                 Vb[k, j] = V[i, j]
             for w in range(W):
                 incb[k, w] = inc[i, w]
-            if s[i] >= -tol:
+            if s[i] == 0.0:
                 incb[k, fw] |= fb
             k += 1
     n_kept = k
@@ -383,7 +507,7 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
                         continue
                     if k >= vcap:
                         return FULL_VERTICES, nv
-                    k = _new_vertex(V, Vb, incb, zw, W, s, u, wv, k, n, fw, fb)
+                    k = _new_vertex(V, Vb, incb, zw, W, s, u, wv, k, n, fw, fb, err)
             continue
         for qi in range(pi):
             u = idx[qi]
@@ -423,19 +547,25 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
                         continue
             if k >= vcap:
                 return FULL_VERTICES, nv
-            k = _new_vertex(V, Vb, incb, zw, W, s, u, wv, k, n, fw, fb)
+            k = _new_vertex(V, Vb, incb, zw, W, s, u, wv, k, n, fw, fb, err)
     # the new facet
     for j in range(n):
         A[fslot, j] = a[j]
     b[fslot] = beta
     alive[fslot] = 1
-    # Newton step for the new simple vertices
+    # Newton step for the new simple vertices (steps larger than 1e-13 of the vertices' scale
+    # refused: nearly dependent facets)
+    amax = 0.0
+    for j in range(n):
+        amax = max(amax, abs(a[j]))
+    cap = 0.1 * tol / amax
+    refused = 0
     for i in range(n_kept, k):
         cnt = 0
         for w in range(W):
             cnt += _popcount(incb[i, w])
-        if cnt == n:
-            _refine(Vb[i], incb[i], A, b, n, work)
+        if cnt == n and _refine(Vb[i], incb[i], A, b, n, work, cap):
+            refused += 1
     # Consistency (the combinatorics can be misled by vertices closer than tau, e.g. where
     # many strips meet at the truth): every vertex is on >= n facets; the new facet has >= n
     # vertices; an old facet with a vertex strictly inside the half-space stays a facet.
@@ -504,6 +634,9 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work):
             V[i, j] = Vb[i, j]
         for w in range(W):
             inc[i, w] = incb[i, w]
+    if delta > 0.0:
+        meta[1] += 1
+    meta[2] += refused
     return UPDATED, k
 
 
@@ -607,7 +740,7 @@ def vp_update(V, inc, meta, A, b, alive, vmax, phi, y, bound, inflation, Vb, inc
     applied = False
     unresolved = False
     if cut_hi:
-        code, k = cut(V, inc, nv, A, b, alive, phi, dhi, tol, Vb, incb, s, idx, zw, work)
+        code, k = cut(V, inc, nv, A, b, alive, phi, dhi, tol, Vb, incb, s, idx, zw, work, meta)
         if code == UPDATED:
             nv = k
             meta[0] = k
@@ -619,7 +752,7 @@ def vp_update(V, inc, meta, A, b, alive, vmax, phi, y, bound, inflation, Vb, inc
     if cut_lo:
         for j in range(n):
             neg[j] = -phi[j]
-        code, k = cut(V, inc, nv, A, b, alive, neg, -dlo, tol, Vb, incb, s, idx, zw, work)
+        code, k = cut(V, inc, nv, A, b, alive, neg, -dlo, tol, Vb, incb, s, idx, zw, work, meta)
         if code == UPDATED:
             nv = k
             meta[0] = k
@@ -695,7 +828,7 @@ def set_box(lower, upper, vcap, n_words):
     A[n:2 * n] = -np.eye(n)
     bb[n:2 * n] = -lower
     alive[:2 * n] = 1
-    meta = np.array([nv], dtype=np.int64)
+    meta = np.array([nv, 0, 0], dtype=np.int64)
     vmax = np.concatenate([np.maximum(np.abs(lower), np.abs(upper)), lower, upper])
     return V, inc, meta, A, bb, alive, vmax
 
@@ -891,7 +1024,7 @@ def vp_rebuild(V, inc, meta, A, b, alive, vmax, Af, bf, alivef, lower, upper, Vb
         for j in range(n):
             mag += abs(Af[f, j]) * scale_x
         tol = _VERTEX_RTOL * mag
-        code, k = cut(V, inc, nv, A, b, alive, Af[f], bf[f], tol, Vb, incb, s, idx, zw, work)
+        code, k = cut(V, inc, nv, A, b, alive, Af[f], bf[f], tol, Vb, incb, s, idx, zw, work, meta)
         if code == UPDATED:
             nv = k
         elif code == FULL_VERTICES or code == FULL_FACETS:
