@@ -343,6 +343,13 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work, meta)
     n = V.shape[1]
     W = inc.shape[1]
     vcap = V.shape[0]
+    # facet numbers are decoded from incidence bits (up to 64 W) and index A, b, alive;
+    # vertex numbers up to nv index V, inc, s: refuse arrays that cannot hold them
+    if not (0 <= nv <= vcap and A.shape[0] >= 64 * W and b.shape[0] >= 64 * W and alive.shape[0] >= 64 * W
+            and inc.shape[0] >= vcap and s.shape[0] >= vcap and idx.shape[0] >= 2 * vcap
+            and Vb.shape[0] >= vcap and incb.shape[0] >= vcap and incb.shape[1] >= W
+            and zw.shape[0] >= W + 64 * W):
+        return INVALID_INPUT, nv
     for i in range(nv):
         t = -beta
         for j in range(n):
@@ -642,7 +649,21 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work, meta)
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def screen(V, nv, phi):
-    """``(min, max)`` of :math:`\\varphi^\\top v` over the first ``nv`` vertices: O(n nv), no allocation."""
+    """``(min, max)`` of :math:`\\varphi^\\top v` over the first ``nv`` vertices: O(n nv), no allocation.
+
+    Parameters
+    ----------
+    V : float64 array (vcap, n)
+        Vertices.
+    nv : int
+        Number of vertices in use.
+    phi : float64 array (n,)
+        The direction.
+
+    Returns
+    -------
+    (float, float)
+    """
     n = V.shape[1]
     lo = math.inf
     hi = -math.inf
@@ -700,9 +721,28 @@ def vp_update(V, inc, meta, A, b, alive, vmax, phi, y, bound, inflation, Vb, inc
     strips contain it once the set is small, and stop there.
 
     ``meta[0]`` is the number of vertices; ``vmax`` holds ``max_i |v_ij|``, then
-    the box ``min_i v_ij``, ``max_i v_ij`` (``3n`` entries). Returns a status code, or
-    :data:`FULL_VERTICES` / :data:`FULL_FACETS` (the sides applied before are
-    kept; applying the strip again is harmless).
+    the box ``min_i v_ij``, ``max_i v_ij`` (``3n`` entries).
+
+    Parameters
+    ----------
+    V, inc, meta, A, b, alive, vmax : arrays
+        The state: vertices ``V`` (vcap, n), incidence ``inc`` (vcap, W)
+        uint64, ``meta`` int64 (3,) (``meta[0]`` the vertex count, then the
+        counters of :func:`cut`), facet slots ``A`` (64 W, n), ``b`` (64 W,),
+        ``alive`` (64 W,) uint8, ``vmax`` (3n,); updated in place.
+    phi, y, bound : float64 array (n,), float, float
+        The strip.
+    inflation : float
+        Relative widening of the strip.
+    Vb, incb, s, idx, zw, work, neg : arrays
+        Scratch, as in :func:`cut` (``neg`` (n,) holds the negated regressor).
+
+    Returns
+    -------
+    int
+        A status code, or :data:`FULL_VERTICES` / :data:`FULL_FACETS` (the
+        sides applied before are kept; applying the strip again is harmless);
+        :data:`INVALID_INPUT` also when ``meta[0]`` exceeds the capacity.
     """
     n = V.shape[1]
     if not (bound > 0.0 and bound < math.inf) or not (abs(y) < math.inf):
@@ -713,6 +753,8 @@ def vp_update(V, inc, meta, A, b, alive, vmax, phi, y, bound, inflation, Vb, inc
             return INVALID_INPUT
         mag += abs(phi[j]) * vmax[j]
     nv = meta[0]
+    if not 0 <= nv <= V.shape[0]:  # the vertex count indexes V: never trust it unchecked
+        return INVALID_INPUT
     guard = _ROUNDING_GUARD * (n + 2) * _UNIT_ROUNDOFF
     widen = bound + inflation * (abs(y) + bound) + guard * mag
     dlo = y - widen
@@ -776,11 +818,34 @@ def vp_update_rows(V, inc, meta, A, b, alive, vmax, counts, Phi, y, bounds, infl
                    statuses, Vb, incb, s, idx, zw, work, neg):
     """:func:`vp_update` for each row; rows checked first; counts the outcomes of the rows applied.
 
-    Returns -1 when all rows were processed, else the row at which it stopped:
-    an invalid row (nothing applied), an inconsistent row (with
-    ``stop_on_inconsistent``), or a row that needs more room
-    (:data:`FULL_VERTICES` / :data:`FULL_FACETS` in ``statuses``; the rows
-    before it are applied and counted).
+    Parameters
+    ----------
+    V, inc, meta, A, b, alive, vmax : arrays
+        The state: vertices ``V`` (vcap, n), incidence ``inc`` (vcap, W)
+        uint64, ``meta`` int64 (3,) (``meta[0]`` the vertex count, then the
+        counters of :func:`cut`), facet slots ``A`` (64 W, n), ``b`` (64 W,),
+        ``alive`` (64 W,) uint8, ``vmax`` (3n,); updated in place.
+    counts : float64 array
+        Outcome counters, indexed by status code.
+    Phi, y, bounds : float64 arrays (m, n), (m,), (m,)
+        The strips.
+    inflation : float
+        Relative widening of every strip.
+    stop_on_inconsistent : bool
+        Stop at the first inconsistent row.
+    statuses : int8 array (m,)
+        The status of each row processed.
+    Vb, incb, s, idx, zw, work, neg : arrays
+        Scratch, as in :func:`cut` (``neg`` (n,) holds the negated regressor).
+
+    Returns
+    -------
+    int
+        -1 when all rows were processed, else the row at which it stopped:
+        an invalid row (nothing applied), an inconsistent row (with
+        ``stop_on_inconsistent``), or a row that needs more room
+        (:data:`FULL_VERTICES` / :data:`FULL_FACETS` in ``statuses``; the
+        rows before it are applied and counted).
     """
     bad = _check_rows(Phi, y, bounds, statuses)
     if bad >= 0:
@@ -789,7 +854,7 @@ def vp_update_rows(V, inc, meta, A, b, alive, vmax, counts, Phi, y, bounds, infl
         st = vp_update(V, inc, meta, A, b, alive, vmax, Phi[i], y[i], bounds[i], inflation, Vb, incb, s, idx,
                        zw, work, neg)
         statuses[i] = st
-        if st == FULL_VERTICES or st == FULL_FACETS or st == REPAIR:
+        if st == FULL_VERTICES or st == FULL_FACETS or st == REPAIR or st == INVALID_INPUT:
             return i
         if st == INCONSISTENT:
             if stop_on_inconsistent:
@@ -804,6 +869,19 @@ def set_box(lower, upper, vcap, n_words):
 
     Facet slot ``j`` is :math:`\\theta_j \\le u_j`, slot ``n + j`` is
     :math:`-\\theta_j \\le -l_j`; the ``2^n`` corners are the vertices.
+
+    Parameters
+    ----------
+    lower, upper : array_like (n,)
+        The box.
+    vcap : int
+        Vertex capacity (rows of ``V``), at least ``2^n``.
+    n_words : int
+        Words of 64 bits per incidence row: ``64 n_words`` facet slots, at least ``2n``.
+
+    Returns
+    -------
+    tuple of arrays
     """
     lower = np.asarray(lower, dtype=np.float64)
     upper = np.asarray(upper, dtype=np.float64)
@@ -983,12 +1061,30 @@ def vp_rebuild(V, inc, meta, A, b, alive, vmax, Af, bf, alivef, lower, upper, Vb
     capacity) receive the box ``lower <= x <= upper``, then each facet is
     applied by :func:`cut` (facets it makes redundant, the box's faces among
     them, are freed and their slots reused; the faces that remain are facets of
-    the result). Returns :data:`UPDATED`; or :data:`REPAIR` when a cut failed;
-    or a FULL code. The other arrays are not touched.
+    the result). The other arrays are not touched.
+
+    Parameters
+    ----------
+    V, inc, meta, A, b, alive, vmax : arrays
+        The state to fill, as in :func:`vp_update`.
+    Af, bf, alivef : arrays
+        The facets to apply (slots as ``A``, ``b``, ``alive``).
+    lower, upper : float64 arrays (n,)
+        The box the rebuild starts from.
+    Vb, incb, s, idx, zw, work : arrays
+        Scratch, as in :func:`cut`.
+
+    Returns
+    -------
+    int
+        :data:`UPDATED`; :data:`REPAIR` when a cut failed; a FULL code; or
+        :data:`INVALID_INPUT` for arrays too small for the box's faces.
     """
     n = V.shape[1]
     nw = inc.shape[1]
     nv = 1 << n
+    if nw < (2 * n + 63) // 64 or A.shape[0] < 64 * nw or b.shape[0] < 64 * nw or alive.shape[0] < 64 * nw:
+        return INVALID_INPUT  # the box's face numbers (up to 2n) index inc's words and the facet slots
     if V.shape[0] < nv or A.shape[0] < 2 * n:
         return FULL_VERTICES
     for i in range(nv):
