@@ -270,3 +270,28 @@ __all__ += ["PAYLOAD_DRIFT_MARGIN"]
 #: on the grown set need headroom below the float64 maximum (about 1.8e308).
 DRIFT_MAX_BOUND = 1e300
 __all__ += ["DRIFT_MAX_BOUND"]
+
+#: Incremental LP (``setmembership.lp``): an optimum is certified when no constraint is
+#: violated by more than this times ``1 + |f_i| + |n_i|'|z|`` (see ``lp.certify``).
+LP_PRIMAL_RTOL = 1e-9
+
+#: Incremental LP: accepted negative multiplier (relative to the largest) and dual
+#: residual ``|N_B' lam - c|_inf`` relative to ``|c|_inf + max_j (|N_B|'|lam|)_j``.
+LP_DUAL_RTOL = 1e-9
+
+#: Incremental LP: accepted duality gap ``|c'z - f_B' lam|`` relative to ``1 + |c'z| + |f_B|'|lam|``.
+LP_GAP_RTOL = 1e-9
+
+#: Incremental LP: a constraint enters the basis (dual simplex) when violated by more
+#: than this relative amount (below ``LP_PRIMAL_RTOL``, so that an optimum passes the
+#: certificate); the primal ratio test (Harris) allows the same relative infeasibility.
+LP_PRICE_RTOL = 1e-11
+
+#: Incremental LP: pivots between refactorisations of the basis inverse.
+LP_REFACTOR_EVERY = 50
+
+#: Incremental LP: iteration cap, this times ``rows + 2 variables``.
+LP_MAX_ITER_FACTOR = 5
+
+__all__ += ["LP_PRIMAL_RTOL", "LP_DUAL_RTOL", "LP_GAP_RTOL", "LP_PRICE_RTOL", "LP_REFACTOR_EVERY",
+            "LP_MAX_ITER_FACTOR"]

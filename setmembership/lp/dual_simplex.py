@@ -1,0 +1,841 @@
+r"""An incremental, warm-started, certified simplex over a growing set of half-spaces (numba).
+
+**The LP.** :math:`\max c^\top z` over :math:`g_i^\top z \le h_i` (stored rows, a
+growable store), a few extra dense rows and the bounds :math:`l \le z \le u`
+(constraint codes as in :mod:`setmembership.lp.certify`). The Chebyshev centre of
+:math:`\{x : a_i^\top x \le b_i\}` is the case :math:`z = (x, r)`,
+:math:`g_i = (a_i, 1)/\lVert a_i\rVert`, :math:`c = e_r`, :math:`x` in a known outer box;
+a support function :math:`\max d^\top x` is the same store with :math:`r` fixed at 0.
+
+**The method** works on the *inequality form*: a basis :math:`B` is a set of
+:math:`p` linearly independent constraints (rows or bounds), its vertex solves
+:math:`N_B z = f_B` and its multipliers :math:`N_B^\top\lambda = c`. The inverse
+:math:`N_B^{-1}` (:math:`p \times p`, :math:`p = n + 1` for the centre) is kept
+and updated by one rank-one (product-form) step per pivot, refactorised
+every ``config.LP_REFACTOR_EVERY`` pivots and at the end.
+
+* **Dual simplex** (basis dual feasible, :math:`\lambda \ge 0`): the most violated
+  constraint :math:`q` (relative violation, all stored rows scanned: O(m p_s)) enters;
+  with :math:`v = N_B^{-\top} n_q`, the leaving :math:`k` minimises
+  :math:`\lambda_k / v_k` over :math:`v_k > 0` (Harris' two-pass test: the largest
+  pivot among near-ties); :math:`\lambda \leftarrow \lambda - t v`,
+  :math:`\lambda_q = t`, the vertex moves along column :math:`k` of :math:`N_B^{-1}`.
+  No :math:`v_k > 0` proves the LP infeasible (Farkas: :math:`n_q - v^\top N_B = 0`,
+  :math:`f_q - v^\top f_B < 0`). Adding constraints leaves :math:`\lambda` unchanged,
+  so the last optimal basis is a dual feasible start: a new strip that cuts the
+  current optimum costs a few pivots, one that does not cut it none.
+* **Primal simplex** (basis primal feasible, used for a new objective over the same
+  rows: the tie-break, the 2n hull LPs, predictions): the most negative
+  :math:`\lambda_k` leaves along :math:`d = -N_B^{-1} e_k` to the first constraint
+  met (Harris' test), O(m p_s) per pivot. No blocking constraint: unbounded.
+* **Anti-cycling.** After ``p`` pivots in a row that did not move (degenerate),
+  Bland's rule (smallest constraint code entering and on ties leaving) until one
+  moves; Bland's rule terminates.
+
+Cost per pivot: the scan :math:`O(m p_s)` plus :math:`O(p^2)` for the update.
+Memory: the store is :math:`m \times p_s` doubles: 100 000 strips (200 000
+half-spaces) at 64 parameters take 200 000 x 65 x 8 bytes = 104 MB (the
+estimator's own strip store another 51 MB).
+
+The kernels return status codes, never raise, and allocate nothing.
+"""
+
+import math
+
+import numba
+import numpy as np
+
+from .certify import certify_basis, certify_infeasible, certify_ray, constraint_dot, constraint_rhs, verdict
+
+__all__ = ["OPTIMAL", "UNBOUNDED", "INFEASIBLE", "ITERATION_LIMIT", "NUMERICAL", "NO_START", "STATUS_NAMES",
+           "refactor", "simplex", "LPSolution", "IncrementalLP"]
+
+#: Status codes of :func:`simplex`.
+OPTIMAL = 0
+UNBOUNDED = 1
+INFEASIBLE = 2
+ITERATION_LIMIT = 3
+NUMERICAL = 4
+NO_START = 5  # the start basis is neither dual nor primal feasible
+
+STATUS_NAMES = {OPTIMAL: "optimal", UNBOUNDED: "unbounded", INFEASIBLE: "infeasible",
+                ITERATION_LIMIT: "iteration limit", NUMERICAL: "numerical failure", NO_START: "no feasible start"}
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _normal_into(code, out, G, E, p, ps, me):
+    for j in range(p):
+        out[j] = 0.0
+    if code < p:
+        out[code] = 1.0
+    elif code < 2 * p:
+        out[code - p] = -1.0
+    elif code < 2 * p + me:
+        for j in range(p):
+            out[j] = E[code - 2 * p, j]
+    else:
+        i = code - 2 * p - me
+        for j in range(ps):
+            out[j] = G[i, j]
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def refactor(G, h, E, hE, lo, up, c, basis, Binv, z, lam, M):
+    """``Binv <- N_B^{-1}`` (partial pivoting), ``z <- Binv f_B``, ``lam <- Binv' c``; False if singular.
+
+    Parameters
+    ----------
+    G, h, E, hE, lo, up, c
+        The LP (see the module notes).
+    basis : int64 array (p,)
+    Binv, M : float64 arrays (p, p)
+        Out: the inverse; scratch.
+    z, lam : float64 arrays (p,)
+        Out: the vertex and its multipliers.
+    """
+    p = c.shape[0]
+    ps = G.shape[1]
+    me = E.shape[0]
+    for k in range(p):
+        _normal_into(basis[k], M[k], G, E, p, ps, me)
+        for j in range(p):
+            Binv[k, j] = 1.0 if k == j else 0.0
+    # Gauss-Jordan with partial pivoting on M, same operations on Binv
+    for col in range(p):
+        piv = col
+        best = abs(M[col, col])
+        for i in range(col + 1, p):
+            if abs(M[i, col]) > best:
+                best = abs(M[i, col])
+                piv = i
+        if not best > 1e-14:
+            return False
+        if piv != col:
+            for j in range(p):
+                t = M[col, j]
+                M[col, j] = M[piv, j]
+                M[piv, j] = t
+                t = Binv[col, j]
+                Binv[col, j] = Binv[piv, j]
+                Binv[piv, j] = t
+        d = M[col, col]
+        for j in range(p):
+            M[col, j] /= d
+            Binv[col, j] /= d
+        for i in range(p):
+            if i != col:
+                f = M[i, col]
+                if f != 0.0:
+                    for j in range(p):
+                        M[i, j] -= f * M[col, j]
+                        Binv[i, j] -= f * Binv[col, j]
+    for i in range(p):
+        t = 0.0
+        for k in range(p):
+            t += Binv[i, k] * constraint_rhs(basis[k], lo, up, hE, h, p, me)
+        z[i] = t
+        if not abs(t) < math.inf:
+            return False
+    for k in range(p):
+        t = 0.0
+        for i in range(p):
+            t += Binv[i, k] * c[i]
+        lam[k] = t
+    return True
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _pivot(Binv, v, kk, p):
+    # column kk of the new inverse: col_kk / v_kk; others: col_j - col_kk v_j / v_kk
+    piv = v[kk]
+    for i in range(p):
+        Binv[i, kk] /= piv
+    for j in range(p):
+        if j != kk and v[j] != 0.0:
+            f = v[j]
+            for i in range(p):
+                Binv[i, j] -= Binv[i, kk] * f
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _price(G, h, m, E, hE, lo, up, z, inb, p, ps, me, tol, bland):
+    # most violated constraint outside the basis (relative violation > tol); Bland: the smallest code
+    best = tol
+    q = -1
+    for code in range(2 * p + me):
+        if inb[code]:
+            continue
+        f = constraint_rhs(code, lo, up, hE, h, p, me)
+        if not abs(f) < math.inf:
+            continue
+        t = constraint_dot(code, z, G, E, p, ps, me)
+        a = 0.0
+        if code < 2 * p:
+            a = abs(z[code % p])
+        else:
+            for j in range(p):
+                a += abs(E[code - 2 * p, j] * z[j])
+        e = (t - f) / (1.0 + abs(f) + a)
+        if e > best:
+            best = e
+            q = code
+            if bland:
+                return q
+    off = 2 * p + me
+    for i in range(m):
+        if inb[off + i]:
+            continue
+        f = h[i]
+        t = 0.0
+        a = 0.0
+        for j in range(ps):
+            g = G[i, j] * z[j]
+            t += g
+            a += abs(g)
+        e = (t - f) / (1.0 + abs(f) + a)
+        if e > best:
+            best = e
+            q = off + i
+            if bland:
+                return q
+    return q
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _primal_violation(G, h, m, E, hE, lo, up, z, inb, p, ps, me, tol):
+    # True when some constraint is violated by more than tol (relative)
+    return _price(G, h, m, E, hE, lo, up, z, inb, p, ps, me, tol, True) >= 0
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _dual_step(G, h, m, E, hE, lo, up, basis, Binv, z, lam, inb, a, v, q, p, ps, me, dtol, bland):
+    # one dual pivot with entering constraint q; returns (leaving position or -1 infeasible, step t)
+    _normal_into(q, a, G, E, p, ps, me)
+    vmax = 0.0
+    for k in range(p):
+        t = 0.0
+        for i in range(p):
+            t += a[i] * Binv[i, k]
+        v[k] = t
+        vmax = max(vmax, abs(t))
+    ptol = 1e-9 * vmax
+    lmax = 0.0
+    for k in range(p):
+        lmax = max(lmax, abs(lam[k]))
+    lt = dtol * (lmax + 1e-300)
+    # Harris pass 1: the largest step the relaxed multipliers allow
+    tmax = math.inf
+    for k in range(p):
+        if v[k] > ptol:
+            r = (max(lam[k], 0.0) + lt) / v[k]
+            if r < tmax:
+                tmax = r
+    if tmax == math.inf:
+        return -1, 0.0
+    kk = -1
+    bestv = 0.0
+    bestr = math.inf
+    for k in range(p):
+        if v[k] > ptol:
+            r = max(lam[k], 0.0) / v[k]
+            if bland:
+                if kk < 0 or r < bestr * (1.0 - 1e-12) or (r <= bestr * (1.0 + 1e-12) and basis[k] < basis[kk]):
+                    kk, bestr = k, r
+            elif r <= tmax and v[k] > bestv:
+                kk, bestv = k, v[k]
+    t = max(lam[kk], 0.0) / v[kk]
+    f = constraint_rhs(q, lo, up, hE, h, p, me)
+    s = (f - constraint_dot(q, z, G, E, p, ps, me)) / v[kk]
+    for i in range(p):
+        z[i] += s * Binv[i, kk]
+    for k in range(p):
+        lam[k] -= t * v[k]
+    lam[kk] = t
+    _pivot(Binv, v, kk, p)
+    inb[basis[kk]] = 0
+    basis[kk] = q
+    inb[q] = 1
+    return kk, t
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _primal_ratio(G, h, m, E, hE, lo, up, z, d, inb, p, ps, me, ptol_rel, bland):
+    # first constraint met along z + t d (Harris two-pass); returns (code or -1, step)
+    dn = 0.0
+    for j in range(p):
+        dn = max(dn, abs(d[j]))
+    tmax = math.inf
+    nall = 2 * p + me + m
+    for pass_ in range(2):
+        best = -1
+        bestgd = 0.0
+        bestr = math.inf
+        for code in range(nall):
+            if inb[code]:
+                continue
+            f = constraint_rhs(code, lo, up, hE, h, p, me)
+            if not abs(f) < math.inf:
+                continue
+            if code >= 2 * p + me:
+                i = code - 2 * p - me
+                gd = 0.0
+                gz = 0.0
+                gn = 0.0
+                az = 0.0
+                for j in range(ps):
+                    gd += G[i, j] * d[j]
+                    gz += G[i, j] * z[j]
+                    gn += abs(G[i, j])
+                    az += abs(G[i, j] * z[j])
+            else:
+                gd = constraint_dot(code, d, G, E, p, ps, me)
+                if not gd > 0.0:
+                    continue
+                gz = constraint_dot(code, z, G, E, p, ps, me)
+                gn = 1.0
+                az = 0.0
+                if code >= 2 * p:
+                    gn = 0.0
+                    for j in range(p):
+                        gn += abs(E[code - 2 * p, j])
+                        az += abs(E[code - 2 * p, j] * z[j])
+                else:
+                    az = abs(z[code % p])
+            if not gd > 1e-11 * gn * dn:
+                continue
+            sl = f - gz
+            if sl < 0.0:
+                sl = 0.0
+            if pass_ == 0:
+                if bland:
+                    r = sl / gd
+                else:
+                    r = (sl + ptol_rel * (1.0 + abs(f) + az)) / gd
+                if r < tmax:
+                    tmax = r
+            else:
+                r = sl / gd
+                if bland:
+                    if r <= tmax * (1.0 + 1e-12) and (best < 0 or r < bestr * (1.0 - 1e-12)):
+                        best, bestr = code, r
+                elif r <= tmax and gd > bestgd:
+                    best, bestgd, bestr = code, gd, r
+        if tmax == math.inf:
+            return -1, 0.0
+    return best, bestr
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def simplex(G, h, m, E, hE, lo, up, c, basis, Binv, z, lam, inb, work, mode, max_iter, tols, refactor_every, info):
+    """Dual or primal simplex from ``basis`` (see the module notes); returns ``(status, iterations)``.
+
+    Parameters
+    ----------
+    G, h : float64 arrays (cap, ps), (cap,)
+        Stored rows; the first ``m`` are used.
+    m : int
+    E, hE : float64 arrays (me, p), (me,)
+        Extra rows.
+    lo, up : float64 arrays (p,)
+        Bounds (``-inf``/``inf`` allowed where no basis needs them).
+    c : float64 array (p,)
+    basis : int64 array (p,)
+        In: the start; out: the final basis (constraint codes).
+    Binv : float64 array (p, p)
+        Out: ``N_B^{-1}`` of the final basis (refactorised).
+    z, lam : float64 arrays (p,)
+        Out: vertex and multipliers.
+    inb : uint8 array (>= 2p + me + m)
+        Scratch: basis membership.
+    work : float64 array (p*p + 3p,)
+        Scratch.
+    mode : int
+        0 dual simplex (the start must be dual feasible), 1 primal (primal feasible),
+        2 whichever the start allows (dual first).
+    max_iter : int
+    tols : float64 array (3,)
+        ``[primal (pricing), dual, unused]`` relative tolerances.
+    refactor_every : int
+    info : float64 array (p + 2,)
+        Out: ``info[0]`` the entering code of an infeasibility proof (``v`` in
+        ``info[2:]``), or the leaving position of an unbounded ray (ray in ``info[2:]``).
+    """
+    p = c.shape[0]
+    ps = G.shape[1]
+    me = E.shape[0]
+    ncode = 2 * p + me + m
+    for i in range(ncode):
+        inb[i] = 0
+    for k in range(p):
+        if basis[k] < 0 or basis[k] >= ncode or inb[basis[k]]:
+            return NUMERICAL, 0
+        inb[basis[k]] = 1
+    M = work[0:p * p].reshape((p, p))
+    a = work[p * p:p * p + p]
+    v = work[p * p + p:p * p + 2 * p]
+    d = work[p * p + 2 * p:p * p + 3 * p]
+    if not refactor(G, h, E, hE, lo, up, c, basis, Binv, z, lam, M):
+        return NUMERICAL, 0
+    ptol = tols[0]
+    dtol = tols[1]
+    lmax = 0.0
+    for k in range(p):
+        lmax = max(lmax, abs(lam[k]))
+    cn = 0.0
+    for j in range(p):
+        cn = max(cn, abs(c[j]))
+    dual_ok = True
+    for k in range(p):
+        if lam[k] < -dtol * (lmax + cn):
+            dual_ok = False
+    if mode == 0 and not dual_ok:
+        return NO_START, 0
+    if mode == 2:
+        if dual_ok:
+            mode = 0
+        elif not _primal_violation(G, h, m, E, hE, lo, up, z, inb, p, ps, me, ptol):
+            mode = 1
+        else:
+            return NO_START, 0
+    stalled = 0
+    since = 0
+    for it in range(max_iter):
+        bland = stalled >= p
+        if since >= refactor_every:
+            if not refactor(G, h, E, hE, lo, up, c, basis, Binv, z, lam, M):
+                return NUMERICAL, it
+            since = 0
+        if mode == 0:
+            q = _price(G, h, m, E, hE, lo, up, z, inb, p, ps, me, ptol, bland)
+            if q < 0:
+                if since > 0:
+                    since = refactor_every  # certify on a fresh factorisation: one more look
+                    continue
+                return OPTIMAL, it
+            kk, t = _dual_step(G, h, m, E, hE, lo, up, basis, Binv, z, lam, inb, a, v, q, p, ps, me, dtol, bland)
+            if kk < 0:
+                if since > 0:
+                    since = refactor_every
+                    continue
+                info[0] = q
+                for k in range(p):
+                    info[2 + k] = v[k]
+                return INFEASIBLE, it
+            stalled = stalled + 1 if t == 0.0 else 0
+        else:
+            lmax = 0.0
+            for k in range(p):
+                lmax = max(lmax, abs(lam[k]))
+            kk = -1
+            for k in range(p):
+                if lam[k] < -dtol * (lmax + cn):
+                    if kk < 0 or (bland and basis[k] < basis[kk]) or (not bland and lam[k] < lam[kk]):
+                        kk = k
+            if kk < 0:
+                if since > 0:
+                    since = refactor_every
+                    continue
+                return OPTIMAL, it
+            for i in range(p):
+                d[i] = -Binv[i, kk]
+            q, t = _primal_ratio(G, h, m, E, hE, lo, up, z, d, inb, p, ps, me, ptol, bland)
+            if q < 0:
+                info[0] = kk
+                for k in range(p):
+                    info[2 + k] = d[k]
+                return UNBOUNDED, it
+            _normal_into(q, a, G, E, p, ps, me)
+            for k in range(p):
+                s = 0.0
+                for i in range(p):
+                    s += a[i] * Binv[i, k]
+                v[k] = s
+            if v[kk] == 0.0:
+                return NUMERICAL, it
+            for i in range(p):
+                z[i] += t * d[i]
+            _pivot(Binv, v, kk, p)
+            inb[basis[kk]] = 0
+            basis[kk] = q
+            inb[q] = 1
+            for k in range(p):
+                s = 0.0
+                for i in range(p):
+                    s += Binv[i, k] * c[i]
+                lam[k] = s
+            stalled = stalled + 1 if t == 0.0 else 0
+        since += 1
+    return ITERATION_LIMIT, max_iter
+
+
+# ----------------------------------------------------------------------------
+# The persistent LP object
+# ----------------------------------------------------------------------------
+
+class LPSolution:
+    """Outcome of :meth:`IncrementalLP.solve`.
+
+    Attributes
+    ----------
+    status : str
+        ``"optimal"``, ``"unbounded"``, ``"infeasible"`` or ``"failed"`` (no certified answer).
+    certified : bool
+        The answer carries a certificate (:mod:`setmembership.lp.certify`): an optimum
+        its primal, dual and gap checks, ``"infeasible"`` a Farkas combination,
+        ``"unbounded"`` a ray.
+    z : ndarray or None
+        The optimal vertex.
+    value : float
+        ``c'z`` (``inf`` unbounded, ``-inf`` infeasible).
+    basis : ndarray of int
+        Constraint codes of the final basis.
+    lam : ndarray
+        Their multipliers.
+    unique : bool or None
+        At a certified optimum: unique, certainly not unique, or undecided.
+    checks : ndarray
+        The certificate's numbers (:func:`~setmembership.lp.certify.certify_basis`).
+    pivots : int
+    ray : ndarray or None
+        The certified direction when unbounded.
+    warm : bool
+        Whether the solve started from a stored basis.
+    """
+
+    __slots__ = ("status", "certified", "z", "value", "basis", "lam", "unique", "checks", "pivots", "ray", "warm",
+                 "message")
+
+    def __init__(self, status, certified=False, z=None, value=math.nan):
+        self.status, self.certified, self.z, self.value = status, certified, z, value
+        self.basis = np.zeros(0, dtype=np.int64)
+        self.lam = np.zeros(0)
+        self.unique = None
+        self.checks = np.full(5, np.nan)
+        self.pivots = 0
+        self.ray = None
+        self.warm = False
+        self.message = ""
+
+    def __repr__(self):
+        return (f"LPSolution(status={self.status!r}, value={self.value!r}, certified={self.certified}, "
+                f"pivots={self.pivots}, warm={self.warm})")
+
+
+_EMPTY_E = np.zeros((0, 1))
+
+
+class IncrementalLP:
+    r"""A growing store of rows :math:`g_i^\top z \le h_i` and warm-started, certified LPs over it.
+
+    Parameters
+    ----------
+    width : int
+        Number of variables the stored rows act on (``p_s``); an LP may have more
+        variables (zero coefficients in the stored rows) and a few extra dense rows.
+    capacity : int
+        Initial row capacity (doubles when full).
+
+    Notes
+    -----
+    Bases are kept per ``key`` (any hashable) in a form that survives added rows:
+    the next :meth:`solve` with that key starts from it. Adding rows keeps a stored
+    basis dual feasible; changing right-hand sides (:meth:`set_rhs`) too. Rows can be
+    dropped from the end (:meth:`truncate`); bases that used them are forgotten.
+    The tolerances are ``config.LP_PRIMAL_RTOL``, ``LP_DUAL_RTOL``, ``LP_GAP_RTOL``
+    (certificate), ``LP_PRICE_RTOL`` (pricing), ``LP_REFACTOR_EVERY`` and
+    ``LP_MAX_ITER_FACTOR``.
+    """
+
+    def __init__(self, width, capacity=64):
+        self.ps = int(width)
+        cap = max(int(capacity), 1)
+        self._G = np.zeros((cap, self.ps))
+        self._h = np.zeros(cap)
+        self.m = 0
+        self._bases = {}
+        self._inb = np.zeros(cap + 64, dtype=np.uint8)
+        self.n_solves = 0
+        self.n_pivots = 0
+        self.n_cold = 0
+
+    # ---------------------------------------------------------------- rows
+    @property
+    def rows(self):
+        """``(G, h)``: views of the stored rows."""
+        return self._G[:self.m], self._h[:self.m]
+
+    @property
+    def nbytes(self):
+        """Bytes held by the row store (capacity included)."""
+        return int(self._G.nbytes + self._h.nbytes + self._inb.nbytes)
+
+    def add_rows(self, G, h):
+        """Append rows ``G`` (k, width) with right-hand sides ``h`` (k,); returns the index of the first.
+
+        Parameters
+        ----------
+        G : array_like (k, width)
+        h : array_like (k,)
+        """
+        G = np.ascontiguousarray(G, dtype=np.float64).reshape(-1, self.ps)
+        h = np.ascontiguousarray(h, dtype=np.float64).reshape(-1)
+        k = G.shape[0]
+        need = self.m + k
+        if need > self._G.shape[0]:
+            cap = self._G.shape[0]
+            while cap < need:
+                cap *= 2
+            G2 = np.zeros((cap, self.ps))
+            h2 = np.zeros(cap)
+            G2[:self.m], h2[:self.m] = self._G[:self.m], self._h[:self.m]
+            self._G, self._h = G2, h2
+        self._G[self.m:need] = G
+        self._h[self.m:need] = h
+        first = self.m
+        self.m = need
+        return first
+
+    def truncate(self, m):
+        """Keep the first ``m`` rows; stored bases that used a dropped row are forgotten.
+
+        Parameters
+        ----------
+        m : int
+        """
+        m = int(m)
+        if m >= self.m:
+            return
+        self.m = m
+        self._bases = {k: b for k, b in self._bases.items() if not (b >= m).any()}
+
+    def set_rhs(self, h):
+        """Replace the right-hand sides of all stored rows (the bases stay dual feasible).
+
+        Parameters
+        ----------
+        h : array_like (m,)
+        """
+        h = np.asarray(h, dtype=np.float64)
+        if h.shape != (self.m,):
+            raise ValueError(f"h must have shape ({self.m},), got {h.shape}")
+        self._h[:self.m] = h
+
+    def forget(self, key=None):
+        """Forget the stored basis of ``key`` (all of them for ``None``).
+
+        Parameters
+        ----------
+        key : hashable, optional
+        """
+        if key is None:
+            self._bases = {}
+        else:
+            self._bases.pop(key, None)
+
+    def copy(self):
+        """An independent copy (rows and bases)."""
+        new = object.__new__(IncrementalLP)
+        new.__dict__.update(self.__dict__)
+        new._G, new._h, new._inb = self._G.copy(), self._h.copy(), self._inb.copy()
+        new._bases = {k: b.copy() for k, b in self._bases.items()}
+        return new
+
+    # --------------------------------------------------------------- bases
+    def stored_basis(self, key, p, me):
+        """The basis stored under ``key`` as kernel codes for ``p`` variables and ``me`` extra rows, or None.
+
+        Parameters
+        ----------
+        key : hashable
+        p, me : int
+        """
+        b = self._bases.get(key)
+        if b is None or b.shape[0] != p:
+            return None
+        return np.where(b >= 0, b + 2 * p + me, -b - 1).astype(np.int64)
+
+    def store_basis(self, key, codes, p, me):
+        """Store kernel codes ``codes`` (for ``p`` variables, ``me`` extra rows) under ``key``.
+
+        Parameters
+        ----------
+        key : hashable
+        codes : int array (p,)
+        p, me : int
+        """
+        codes = np.asarray(codes, dtype=np.int64)
+        off = 2 * p + me
+        self._bases[key] = np.where(codes >= off, codes - off, -codes - 1)
+
+    @staticmethod
+    def cold_basis(c, lo, up):
+        """A dual feasible basis of bounds: ``z_j <= u_j`` where ``c_j > 0``, else ``-z_j <= -l_j``.
+
+        Where the bound needed is infinite it is replaced by an artificial one (returned
+        ``lo``, ``up`` copies, and the codes of the artificial bounds).
+
+        Parameters
+        ----------
+        c, lo, up : float arrays (p,)
+        """
+        p = c.shape[0]
+        lo, up = lo.copy(), up.copy()
+        fin = np.concatenate([lo[np.isfinite(lo)], up[np.isfinite(up)]])
+        M = 1e6 * (1.0 + (float(np.abs(fin).max()) if fin.size else 0.0))
+        codes = np.empty(p, dtype=np.int64)
+        art = []
+        for j in range(p):
+            use_up = c[j] > 0 or (c[j] == 0 and not np.isfinite(lo[j]) and np.isfinite(up[j]))
+            if use_up:
+                codes[j] = j
+                if not np.isfinite(up[j]):
+                    up[j] = max(M, lo[j] + M) if np.isfinite(lo[j]) else M
+                    art.append(j)
+            else:
+                codes[j] = p + j
+                if not np.isfinite(lo[j]):
+                    lo[j] = min(-M, up[j] - M) if np.isfinite(up[j]) else -M
+                    art.append(p + j)
+        return codes, lo, up, art
+
+    # --------------------------------------------------------------- solve
+    def solve(self, c, lower, upper, key=None, E=None, hE=None, start=None, mode=2):
+        """Maximise ``c'z`` over the stored rows, the extra rows ``E z <= hE`` and ``lower <= z <= upper``.
+
+        The start is ``start`` (kernel codes), else the basis stored under ``key``, else
+        the bounds (:meth:`cold_basis`). A warm start that fails (neither dual nor
+        primal feasible, numerical trouble, no certificate) is retried cold. Every
+        answer is certified or reported ``"failed"``.
+
+        Parameters
+        ----------
+        c : array_like (p,), ``p >= width``
+        lower, upper : array_like (p,)
+        key : hashable, optional
+            Where the optimal basis is stored (and the start is looked up).
+        E, hE : array_like (me, p), (me,), optional
+        start : int array (p,), optional
+        mode : int
+            0 dual, 1 primal, 2 whichever the start allows.
+
+        Returns
+        -------
+        LPSolution
+        """
+        from .. import config
+
+        c = np.ascontiguousarray(c, dtype=np.float64)
+        p = c.shape[0]
+        lo = np.ascontiguousarray(lower, dtype=np.float64)
+        up = np.ascontiguousarray(upper, dtype=np.float64)
+        if E is None:
+            E = np.zeros((0, p))
+            hE = np.zeros(0)
+        E = np.ascontiguousarray(E, dtype=np.float64)
+        hE = np.ascontiguousarray(hE, dtype=np.float64)
+        me = E.shape[0]
+        ncode = 2 * p + me + self.m
+        if self._inb.shape[0] < ncode:
+            self._inb = np.zeros(2 * ncode, dtype=np.uint8)
+        self.n_solves += 1
+        tried = []
+        if start is not None:
+            tried.append((np.array(start, dtype=np.int64), mode))
+        elif key is not None:
+            b = self.stored_basis(key, p, me)
+            if b is not None:
+                tried.append((b, mode))
+        tried.append((None, 0))
+        sol = None
+        for basis0, md in tried:
+            sol = self._solve_from(c, lo, up, E, hE, basis0, md, config)
+            sol.warm = basis0 is not None
+            if sol.certified:
+                break
+        if sol.certified and sol.status == "optimal" and key is not None:
+            self.store_basis(key, sol.basis, p, me)
+        return sol
+
+    def _solve_from(self, c, lo, up, E, hE, basis0, mode, config):
+        p = c.shape[0]
+        me = E.shape[0]
+        art = []
+        if basis0 is None:
+            basis, lo_k, up_k, art = self.cold_basis(c, lo, up)
+            self.n_cold += 1
+        else:
+            basis, lo_k, up_k = basis0.copy(), lo, up
+        tols = np.array([config.LP_PRICE_RTOL, config.LP_DUAL_RTOL, 0.0])
+        vtol = np.array([config.LP_PRIMAL_RTOL, config.LP_DUAL_RTOL, config.LP_GAP_RTOL,
+                         config.SMALL_LP_UNIQUE_RTOL, config.SMALL_LP_ZERO_RTOL, config.SMALL_LP_DEGENERATE_RTOL])
+        Binv = np.empty((p, p))
+        z = np.empty(p)
+        lam = np.empty(p)
+        work = np.empty(p * p + 3 * p)
+        info = np.zeros(p + 2)
+        chk = np.full(5, np.nan)
+        max_iter = int(config.LP_MAX_ITER_FACTOR * (self.m + 2 * p + me) + 10 * p)
+        pivots = 0
+        for _grow in range(4):
+            code, it = simplex(self._G, self._h, self.m, E, hE, lo_k, up_k, c, basis, Binv, z, lam, self._inb, work,
+                               mode, max_iter, tols, int(config.LP_REFACTOR_EVERY), info)
+            pivots += int(it)
+            self.n_pivots += int(it)
+            if code != OPTIMAL or not art:
+                break
+            # an artificial bound that carries a multiplier limits the optimum: move it out, warm
+            pos = [k for k in range(p) if basis[k] in art and lam[k] > 0]
+            if not pos:
+                break
+            if _grow == 3:
+                # still binding: a ray along its column of N_B^{-1} (c'd = lam_k > 0)
+                d = Binv[:, pos[0]].copy()
+                out = LPSolution("unbounded", value=math.inf)
+                out.certified = certify_ray(d, c, self.rows[0], self.rows[1], E, hE, lo, up, config.LP_PRIMAL_RTOL)
+                if not out.certified:
+                    out.status = "failed"
+                    out.message = "an artificial bound stays binding and its column is no ray"
+                out.ray, out.pivots = d, pivots
+                return out
+            for j in range(p):
+                if j in art:
+                    up_k[j] *= 1e4
+                if p + j in art:
+                    lo_k[j] *= 1e4
+            mode = 0
+        G, h = self.rows
+        if code == OPTIMAL:
+            certify_basis(self._G, self._h, self.m, E, hE, lo_k, up_k, c, basis, z, lam, self._inb, chk)
+            v = int(verdict(chk, vtol))
+            out = LPSolution("optimal", certified=v >= 0, z=z.copy(), value=float(c @ z))
+            out.basis, out.lam, out.checks, out.pivots = basis.copy(), lam.copy(), chk, pivots
+            out.unique = {1: True, 0: False}.get(v)
+            if not out.certified:
+                out.status = "failed"
+                out.message = "optimum not certified"
+            return out
+        if code == INFEASIBLE:
+            q = int(info[0])
+            y = np.concatenate([[1.0], np.maximum(-info[2:2 + p], 0.0)])
+            codes = np.concatenate([[q], basis])
+            uses_art = any(codes[i] in art and y[i] > 0 for i in range(len(codes)))
+            out = LPSolution("infeasible", value=-math.inf)
+            out.certified = (not uses_art) and certify_infeasible(codes, y, G, h, E, hE, lo, up)
+            out.basis, out.lam, out.pivots = codes, y, pivots
+            if not out.certified:
+                out.status = "failed"
+                out.message = "infeasibility not certified"
+            return out
+        if code == UNBOUNDED:
+            d = info[2:2 + p].copy()
+            out = LPSolution("unbounded", value=math.inf)
+            out.certified = certify_ray(d, c, G, h, E, hE, lo, up, config.LP_PRIMAL_RTOL)
+            out.ray, out.pivots = d, pivots
+            if not out.certified:
+                out.status = "failed"
+                out.message = "ray not certified"
+            return out
+        out = LPSolution("failed")
+        out.pivots = pivots
+        out.message = STATUS_NAMES[int(code)]
+        return out
