@@ -27,7 +27,8 @@ import time
 import numpy as np
 
 from .. import config
-from .._scipy import chebyshev_lp, row_normalise, row_norms, support_lp, support_or_relax, tiebreak_lp
+from ..lp.halfspaces import HalfspaceLP
+from ..lp.highs import LPResult, chebyshev_lp, row_normalise, row_norms, support_lp, support_or_relax, tiebreak_lp
 from .._validation import (as_drift_set, as_float_array, as_matrix, as_nonnegative_scalar, as_real_scalar,
                            as_regressors, as_vector, first_bad_row, one_bound)
 from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
@@ -190,6 +191,7 @@ class PolytopeEstimator(DriftOption):
         self._prior_is_box = lower is not None
         self.last_solve = {}
         self.n_solves = 0
+        self.n_lp_fallbacks = 0        # LPs the incremental solver could not certify (solved by HiGHS)
         self._counts = [0] * (max(int(c) for c in Status) + 1)
         if lower is not None:
             self._prior_lower, self._prior_upper = lower, upper
@@ -263,6 +265,8 @@ class PolytopeEstimator(DriftOption):
         self._center = None            # cached Chebyshev centre of the current set
         self._radius = None
         self._reference = None         # last tie-broken centre (default tie-break reference)
+        # the incremental LP over the current rows (a cache: rebuilt on demand)
+        self._lp = HalfspaceLP(self._n)
 
     def _snapshot(self):
         return (self._m, self._cap, self._phi, self._lo, self._hi, self._nrm, self._A0, self._b0, self._nrm0,
@@ -270,6 +274,7 @@ class PolytopeEstimator(DriftOption):
                 self._outer_lower, self._outer_upper)
 
     def _restore(self, snap):
+        self._lp.clear()  # rows may have changed in place: the LP is rebuilt when next asked for
         (self._m, self._cap, self._phi, self._lo, self._hi, self._nrm, self._A0, self._b0, self._nrm0,
          self._witness, self._center, self._radius, self._reference,
          self._outer_lower, self._outer_upper) = snap
@@ -296,7 +301,7 @@ class PolytopeEstimator(DriftOption):
         """An independent deep copy (arrays copied, settings shared by value)."""
         new = object.__new__(PolytopeEstimator)
         for key, val in self.__dict__.items():
-            if isinstance(val, np.ndarray):
+            if isinstance(val, (np.ndarray, HalfspaceLP)):
                 val = val.copy()
             elif isinstance(val, (dict, list)):
                 val = type(val)(val)
@@ -396,6 +401,48 @@ class PolytopeEstimator(DriftOption):
         return np.clip(bn, hmin - w, hmax + w)
 
     # ------------------------------------------------------------------- LPs
+    def _lp_rhs(self, lo, hi, nrm, b0, nrm0):
+        """Unit right-hand sides of the rows the incremental LP holds (prior, then per strip up, down)."""
+        up, dn = np.isfinite(hi), np.isfinite(lo)
+        with np.errstate(over="ignore", invalid="ignore"):
+            bu = np.where(up, hi / nrm, 0.0)
+            bd = np.where(dn, -lo / nrm, 0.0)
+        both = np.stack([bu, bd], axis=1)[np.stack([up, dn], axis=1)]
+        big = config.DRIFT_MAX_BOUND
+        return np.clip(np.concatenate([b0 / nrm0, both]), -big, big)
+
+    def _lp_sync(self, m):
+        """Make the incremental LP hold the prior rows and the first ``m`` strips (appended, or rebuilt)."""
+        n = self._n
+        lp = self._lp
+        if lp.ends is None:
+            lp.clear(capacity=max(64, 2 * (self._A0.shape[0] + 2 * m)))
+            lp.add(self._A0 / self._nrm0[:, None], self._lp_rhs(np.zeros(0), np.zeros(0), np.ones(0), self._b0,
+                                                                 self._nrm0))
+            lp.ends = np.zeros(0, dtype=np.int64)
+            lp.src = (self._lo, self._hi, self._b0)
+        k = lp.ends.shape[0]
+        if k > m:
+            lp.lp.truncate(int(lp.ends[m - 1]) if m > 0 else self._A0.shape[0])
+            lp.ends = lp.ends[:m].copy()
+        elif k < m:
+            phi, lo, hi, nrm = self._phi[k:m], self._lo[k:m], self._hi[k:m], self._nrm[k:m]
+            up, dn = np.isfinite(hi), np.isfinite(lo)
+            rows = np.stack([phi, -phi], axis=1) / nrm[:, None, None]
+            sel = np.stack([up, dn], axis=1)
+            lp.add(rows[sel], self._lp_rhs(lo, hi, nrm, np.zeros(0), np.ones(0))[0:][:int(sel.sum())])
+            start = lp.m - int(sel.sum())
+            lp.ends = np.concatenate([lp.ends, start + np.cumsum(sel.sum(axis=1))])
+        if lp.src[0] is not self._lo or lp.src[1] is not self._hi or lp.src[2] is not self._b0:
+            # a drift step gave new right-hand sides: same rows, the bases stay dual feasible
+            lp.lp.set_rhs(self._lp_rhs(self._lo[:m], self._hi[:m], self._nrm[:m], self._b0, self._nrm0))
+            lp.src = (self._lo, self._hi, self._b0)
+
+    def _lp_truncate(self):
+        """Drop from the incremental LP the strips staged beyond ``n_strips`` (not kept)."""
+        if self._lp.ends is not None and self._lp.ends.shape[0] > self._m:
+            self._lp_sync(self._m)
+
     def _cheb_lp(self, m=None):
         """Stage-1 Chebyshev LP over the first ``m`` strips: ``(x, r, res, An, bn)``.
 
@@ -403,7 +450,35 @@ class PolytopeEstimator(DriftOption):
         (``_scipy.chebyshev_lp``: solved again with scaled variables when HiGHS
         gives a negative radius); ``res`` is the ``LPResult``.
         """
+        m = self._m if m is None else m
+        self._lp_sync(m)
+        out = self._lp.chebyshev(self._outer_lower, self._outer_upper)
+        self.n_solves += 1
+        if out is not None:
+            x, r, sol = out
+            An, bn = self._lp.rows
+            return x, r, sol, An, bn
+        self.n_lp_fallbacks += 1
         return self._cheb_lp_on(*self._halfspaces(m, normalise=True))
+
+    def _support_bound(self, c, key):
+        """Certified upper bound of ``max c'x`` over the set and the maximiser, incremental LP first.
+
+        Returns ``(bound, x, res)`` as :meth:`_max_certified` (which is the HiGHS fallback,
+        counted in ``n_lp_fallbacks``), and sets ``self._cert`` the same way.
+        """
+        self._lp_sync(self._m)
+        out = self._lp.support(c, self._outer_lower, self._outer_upper, key)
+        if out is not None:
+            cert, x, sol = out
+            self.n_solves += 1
+            if isinstance(cert, str):
+                self._cert = None
+                return -np.inf, None, sol
+            self._cert = cert
+            return self._dual_bound(cert, self._outer_lower, self._outer_upper), x, sol
+        self.n_lp_fallbacks += 1
+        return self._max_certified(c, *self._halfspaces(normalise=True))
 
     def _empty_tol(self, x):
         return config.LP_FEASIBILITY_TOL * (1.0 + float(np.abs(x).max()))
@@ -533,12 +608,23 @@ class PolytopeEstimator(DriftOption):
             self.last_solve = _record("chebyshev", t0, [res1], K, "infeasible")
             raise InconsistentDataError(f"the feasible set is empty (inscribed radius {r1:.3g})",
                                         row=-1, residual=float("nan"), bound=float("nan"))
-        res2 = tiebreak_lp(An, bn, r1, ref)
-        self.n_solves += 1
-        results = [res1, res2]
         x = x1
-        if res2.status == 0 and res2.x is not None:
-            x2 = res2.x[:n] + 0.0
+        x2 = None
+        results = [res1]
+        if not isinstance(res1, LPResult):
+            x2 = self._lp.tiebreak(r1 - config.LP_TIE_RTOL * abs(r1), ref, self._outer_lower, self._outer_upper, res1)
+            self.n_solves += 1
+            results.append(self._lp.last_tiebreak)
+            if x2 is None:  # not certified or not unique: HiGHS decides, over the rows it was always given
+                self.n_lp_fallbacks += 1
+                An, bn = self._halfspaces(normalise=True)
+        if x2 is None:
+            res2 = tiebreak_lp(An, bn, r1, ref)
+            self.n_solves += 1
+            results.append(res2)
+            if res2.status == 0 and res2.x is not None:
+                x2 = res2.x[:n] + 0.0
+        if x2 is not None:
             # numerical trouble in the tie-break (a thin set): keep the stage-1 point
             if float((bn - An @ x2).min()) >= min(r1, 0.0) - self._empty_tol(x2):
                 x = x2
@@ -579,15 +665,16 @@ class PolytopeEstimator(DriftOption):
         """
         n = self._n
         t0 = time.perf_counter()
-        An, bn = self._halfspaces(normalise=True)
+        self._lp_sync(self._m)
+        An = self._lp.rows[0]
         lower, upper = np.empty(n), np.empty(n)
         results, certs = [], []
         for j in range(n):
             e = np.zeros(n)
             e[j] = 1.0
-            hi, _, r1 = self._max_certified(e, An, bn)
+            hi, _, r1 = self._support_bound(e, ("hull", j, 1))
             certs.append(self._cert if np.isfinite(hi) else None)
-            lo, _, r2 = self._max_certified(-e, An, bn)
+            lo, _, r2 = self._support_bound(-e, ("hull", j, -1))
             certs.append(self._cert if np.isfinite(lo) else None)
             results += [r for r in (r1, r2) if r is not None]
             upper[j], lower[j] = hi, -lo
@@ -928,13 +1015,12 @@ class PolytopeEstimator(DriftOption):
             Bounds on the noise-free output; add :math:`\pm\gamma` for a
             measured one. The empty set gives ``(inf, -inf)``.
         """
-        from ..sets import Polytope
-
         Phi = as_regressors(phi, self._n)
         rows = np.atleast_2d(Phi)
-        P = Polytope(self.A, self.b)
-        upper = np.array([P.support(r) for r in rows], dtype=float)
-        lower = -np.array([P.support(-r) for r in rows], dtype=float)
+        upper = np.array([self._support_bound(r, "predict+")[0] for r in rows], dtype=float)
+        lower = -np.array([self._support_bound(-r, "predict-")[0] for r in rows], dtype=float)
+        if not (lower <= upper).all():  # the set is empty (certified): no output is possible
+            lower, upper = np.full_like(lower, np.inf), np.full_like(upper, -np.inf)
         if Phi.ndim == 1:
             return float(lower[0]), float(upper[0])
         return lower, upper
@@ -965,6 +1051,7 @@ class PolytopeEstimator(DriftOption):
             for buf, saved in zip(buffers, tails):
                 buf[m0:m0 + m] = saved
             raise
+        self._lp_truncate()
         # rows staged but not kept (INCONSISTENT ones) leave no trace in the buffers
         k = self._m
         if self._phi is buffers[0]:
@@ -985,11 +1072,10 @@ class PolytopeEstimator(DriftOption):
 
     def _exact_no_info(self, phi, lo, hi):
         """Two certified support LPs: does the strip contain the current set?"""
-        An, bn = self._halfspaces(normalise=True)
-        up = self._max_certified(phi, An, bn)[0]
+        up = self._support_bound(phi, "extent+")[0]
         if not up <= hi:
             return False
-        dn = self._max_certified(-phi, An, bn)[0]
+        dn = self._support_bound(-phi, "extent-")[0]
         return -dn >= lo
 
     def _store(self, P, lo, hi):
@@ -1010,6 +1096,7 @@ class PolytopeEstimator(DriftOption):
 
     def _apply_segment(self, P, Y, G, start, status):
         """Process rows ``start..`` until the first inconsistent one; return the next start."""
+        self._lp_truncate()
         widen = G[start:] + self.inflation * (np.abs(Y[start:]) + G[start:])
         lo_all = Y[start:] - widen
         hi_all = Y[start:] + widen
@@ -1232,6 +1319,7 @@ class PolytopeEstimator(DriftOption):
         nrm_new = self._nrm[:m][alive]
         self._lo[:k], self._hi[:k], self._nrm[:k] = lo[alive], hi[alive], nrm_new
         self._m = k
+        self._lp.clear()
         self._A0, self._b0, self._nrm0 = A0[keep0].copy(), b0[keep0].copy(), self._nrm0[keep0].copy()
         removed = before - self.n_constraints
         self.last_solve = _record("prune", t0, results, self.n_constraints, "optimal")

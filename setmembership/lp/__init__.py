@@ -14,6 +14,6 @@
 The tolerances are in :mod:`setmembership.config` (``LP_*``, ``SMALL_LP_*``).
 """
 
-from . import certify, dense, dual_simplex, highs
+from . import certify, dense, dual_simplex, halfspaces, highs
 
-__all__ = ["certify", "dense", "dual_simplex", "highs"]
+__all__ = ["certify", "dense", "dual_simplex", "halfspaces", "highs"]

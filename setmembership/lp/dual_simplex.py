@@ -516,6 +516,11 @@ class LPSolution:
         self.warm = False
         self.message = ""
 
+    @property
+    def nit(self):
+        """Pivots (the name of scipy's iteration count)."""
+        return self.pivots
+
     def __repr__(self):
         return (f"LPSolution(status={self.status!r}, value={self.value!r}, certified={self.certified}, "
                 f"pivots={self.pivots}, warm={self.warm})")

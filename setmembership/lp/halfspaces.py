@@ -1,0 +1,213 @@
+r"""The LPs of a polytope :math:`\{x : \hat a_i^\top x \le \hat b_i\}` (unit rows) inside a known box.
+
+One :class:`HalfspaceLP` holds the rows once, as :math:`(\hat a_i, 1)` acting on
+:math:`(x, r)`, in an :class:`~setmembership.lp.dual_simplex.IncrementalLP`, and poses
+on them, each warm-started from its own last optimal basis:
+
+* the Chebyshev LP :math:`\max r` s.t. :math:`\hat a_i^\top x + r \le \hat b_i`,
+  :math:`L \le x \le U`, :math:`r` free (its optimum is negative for an empty set);
+* its tie-break: among the points with :math:`r \ge r_{\min}`, the closest to a
+  reference in the L1 norm (variables :math:`(x, r, t)`, :math:`\pm(x - x_{ref}) \le t`,
+  minimise :math:`\sum t`), solved by the primal simplex from the Chebyshev vertex;
+* support LPs :math:`\max d^\top x` (the same rows with :math:`r` fixed at 0), with a
+  rigorous dual bound.
+
+A box :math:`[L, U]` that contains the set is required (the estimators' outer box):
+it bounds the variables, so every LP has a dual feasible start of bounds.
+"""
+
+import math
+
+import numpy as np
+
+from .dual_simplex import IncrementalLP
+
+__all__ = ["HalfspaceLP"]
+
+_EPS = np.finfo(float).eps
+
+
+class HalfspaceLP:
+    """Unit rows :math:`\\hat a_i^\\top x \\le \\hat b_i` and their warm-started LPs (see the module notes).
+
+    Parameters
+    ----------
+    n : int
+        Dimension of ``x``.
+    capacity : int
+        Initial row capacity.
+    """
+
+    def __init__(self, n, capacity=64):
+        self.n = int(n)
+        self.lp = IncrementalLP(self.n + 1, capacity)
+        #: the owner's bookkeeping of what the rows mirror (``None``: nothing, rebuild)
+        self.ends = None
+        self.src = None
+        self.last_tiebreak = None
+
+    def clear(self, capacity=64):
+        """Drop every row and basis (the owner rebuilds).
+
+        Parameters
+        ----------
+        capacity : int
+        """
+        self.lp = IncrementalLP(self.n + 1, capacity)
+        self.ends = None
+        self.src = None
+        self.last_tiebreak = None
+
+    @property
+    def m(self):
+        """Number of stored rows."""
+        return self.lp.m
+
+    @property
+    def rows(self):
+        """``(An, bn)``: views of the stored unit rows and right-hand sides."""
+        G, h = self.lp.rows
+        return G[:, :self.n], h
+
+    def add(self, An, bn):
+        """Append unit rows ``An`` (k, n) with right-hand sides ``bn`` (k,).
+
+        Parameters
+        ----------
+        An : array_like (k, n)
+        bn : array_like (k,)
+        """
+        An = np.asarray(An, dtype=np.float64).reshape(-1, self.n)
+        G = np.empty((An.shape[0], self.n + 1))
+        G[:, :self.n] = An
+        G[:, self.n] = 1.0
+        self.lp.add_rows(G, bn)
+
+    def copy(self):
+        """An independent copy."""
+        new = object.__new__(HalfspaceLP)
+        new.n = self.n
+        new.lp = self.lp.copy()
+        new.ends = None if self.ends is None else self.ends.copy()
+        new.src = self.src
+        new.last_tiebreak = None
+        return new
+
+    def radius_at(self, x):
+        """:math:`\\min_i(\\hat b_i - \\hat a_i^\\top x)`, the inscribed radius at ``x`` on the rows.
+
+        Parameters
+        ----------
+        x : ndarray (n,)
+        """
+        An, bn = self.rows
+        return float((bn - An @ x).min()) if An.shape[0] else math.inf
+
+    def chebyshev(self, L, U):
+        """Certified Chebyshev centre: ``(x, r, solution)``, ``r`` evaluated on the rows; ``None`` if not certified.
+
+        Parameters
+        ----------
+        L, U : ndarray (n,)
+            A box containing the set.
+        """
+        n = self.n
+        c = np.zeros(n + 1)
+        c[n] = 1.0
+        sol = self.lp.solve(c, np.r_[L, -np.inf], np.r_[U, np.inf], key="chebyshev")
+        if not (sol.certified and sol.status == "optimal"):
+            return None
+        x = sol.z[:n] + 0.0
+        return x, self.radius_at(x), sol
+
+    def tiebreak(self, r_min, reference, L, U, start):
+        """The L1 tie-break towards ``reference`` over ``r >= r_min``, from the Chebyshev solution ``start``.
+
+        Returns the point when the optimum is certified and unique (then it is the
+        point of every exact solver of the same LP), else ``None``.
+
+        Parameters
+        ----------
+        r_min : float
+        reference : ndarray (n,)
+        L, U : ndarray (n,)
+        start : LPSolution
+            The Chebyshev LP's optimum (its basis and vertex start the primal simplex).
+        """
+        n = self.n
+        p1, p = n + 1, 2 * n + 1
+        me = 2 * n
+        E = np.zeros((me, p))
+        idx = np.arange(n)
+        E[idx, idx] = 1.0
+        E[idx, n + 1 + idx] = -1.0
+        E[n + idx, idx] = -1.0
+        E[n + idx, n + 1 + idx] = -1.0
+        hE = np.r_[reference, -reference]
+        c = np.zeros(p)
+        c[n + 1:] = -1.0
+        lo = np.r_[L, r_min, np.full(n, -np.inf)]
+        up = np.r_[U, np.inf, np.full(n, np.inf)]
+        b1 = start.basis
+        basis = np.where(b1 < p1, b1, np.where(b1 < 2 * p1, b1 - p1 + p, b1 - 2 * p1 + 2 * p + me))
+        x1 = start.z[:n]
+        extra = np.where(x1 >= reference, 2 * p + idx, 2 * p + n + idx)
+        basis = np.concatenate([basis, extra]).astype(np.int64)
+        if (basis == n).any():  # the start holds the (artificial) upper bound of r: no vertex here
+            basis = None
+        sol = self.lp.solve(c, lo, up, E=E, hE=hE, start=basis, mode=1)
+        self.last_tiebreak = sol
+        if not (sol.certified and sol.status == "optimal" and sol.unique):
+            return None
+        return sol.z[:n] + 0.0
+
+    def support(self, d, L, U, key=None):
+        r"""Certified ``max d'x``: ``(cert, x, solution)`` or ``None`` (not certified).
+
+        ``cert = (base, rho, err)``: for every point of the set in a box
+        :math:`[L', U']`, :math:`d^\top x \le \text{base} + \max_{[L', U']}(-\rho^\top x)
+        + \text{err}` (plus the rounding of that sum), the form of the estimators'
+        dual bound. For an empty set ``cert`` is ``"infeasible"`` (certified by Farkas).
+
+        Parameters
+        ----------
+        d : ndarray (n,)
+        L, U : ndarray (n,)
+        key : hashable, optional
+            Warm-start slot (e.g. the hull's coordinate and sign).
+        """
+        n = self.n
+        c = np.r_[d, 0.0]
+        lo, up = np.r_[L, 0.0], np.r_[U, 0.0]
+        sol = self.lp.solve(c, lo, up, key=key if key is not None else "support")
+        if not sol.certified:
+            return None
+        if sol.status == "infeasible":
+            return "infeasible", None, sol
+        if sol.status != "optimal":
+            return None
+        G, h = self.lp.rows
+        lam = np.maximum(sol.lam, 0.0)
+        codes = sol.basis
+        p = n + 1
+        base = 0.0
+        absb = 0.0
+        rho = -c.copy()
+        for k in range(p):
+            code, lk = int(codes[k]), lam[k]
+            if lk == 0.0:
+                continue
+            if code < p:
+                f = up[code]
+                rho[code] += lk
+            elif code < 2 * p:
+                f = -lo[code - p]
+                rho[code - p] -= lk
+            else:
+                f = h[code - 2 * p]
+                rho += lk * G[code - 2 * p]
+            base += lk * f
+            absb += abs(lk * f)
+        size = 1.0 + float(np.maximum(np.abs(L), np.abs(U)).max())
+        err = 8 * (p + 2) * _EPS * (absb + float(np.abs(lam).sum()) * size)
+        return (base, rho[:n], err), sol.z[:n] + 0.0, sol
