@@ -295,3 +295,10 @@ LP_MAX_ITER_FACTOR = 5
 
 __all__ += ["LP_PRIMAL_RTOL", "LP_DUAL_RTOL", "LP_GAP_RTOL", "LP_PRICE_RTOL", "LP_REFACTOR_EVERY",
             "LP_MAX_ITER_FACTOR"]
+
+#: Incremental LP: the dual simplex runs on costs perturbed so that every multiplier of
+#: its start grows by this times ``1 + max lambda`` (times 0.5..1.5, deterministic), then
+#: the primal simplex cleans up on the true costs (the answer certified is the true LP's).
+LP_COST_PERTURBATION = 1e-7
+
+__all__ += ["LP_COST_PERTURBATION"]

@@ -45,7 +45,7 @@ import math
 import numba
 import numpy as np
 
-from .certify import certify_basis, certify_infeasible, certify_ray, constraint_dot, constraint_rhs, verdict
+from .certify import _normals, certify_basis, certify_infeasible, certify_ray, constraint_dot, constraint_rhs, verdict
 
 __all__ = ["OPTIMAL", "UNBOUNDED", "INFEASIBLE", "ITERATION_LIMIT", "NUMERICAL", "NO_START", "STATUS_NAMES",
            "refactor", "simplex", "LPSolution", "IncrementalLP"]
@@ -57,6 +57,8 @@ INFEASIBLE = 2
 ITERATION_LIMIT = 3
 NUMERICAL = 4
 NO_START = 5  # the start basis is neither dual nor primal feasible
+
+_K = 16  # length of the short list of the dual pricing
 
 STATUS_NAMES = {OPTIMAL: "optimal", UNBOUNDED: "unbounded", INFEASIBLE: "infeasible",
                 ITERATION_LIMIT: "iteration limit", NUMERICAL: "numerical failure", NO_START: "no feasible start"}
@@ -144,6 +146,23 @@ def refactor(G, h, E, hE, lo, up, c, basis, Binv, z, lam, M):
     return True
 
 
+@numba.njit(cache=True, error_model="numpy", _nrt=False, fastmath={"reassoc", "contract"})
+def _rowdot(G, i, v, ps):
+    # g_i' v, reassociated (vectorised): only used to screen rows, decisions recompute exactly
+    t = 0.0
+    for j in range(ps):
+        t += G[i, j] * v[j]
+    return t
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _obj(c, z, p):
+    t = 0.0
+    for j in range(p):
+        t += c[j] * z[j]
+    return t
+
+
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _pivot(Binv, v, kk, p):
     # column kk of the new inverse: col_kk / v_kk; others: col_j - col_kk v_j / v_kk
@@ -186,6 +205,9 @@ def _price(G, h, m, E, hE, lo, up, z, inb, p, ps, me, tol, bland):
         if inb[off + i]:
             continue
         f = h[i]
+        t = _rowdot(G, i, z, ps)
+        if not t - f > tol * (1.0 + abs(f)) * 0.5:  # screen: below this it is no candidate
+            continue
         t = 0.0
         a = 0.0
         for j in range(ps):
@@ -198,6 +220,87 @@ def _price(G, h, m, E, hE, lo, up, z, inb, p, ps, me, tol, bland):
             q = off + i
             if bland:
                 return q
+    return q
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _keep_top(cand, vals, cnt, K, code, e):
+    # keep the K largest violations seen (codes in cand, values in vals); returns the new count
+    if cnt < K:
+        cand[cnt] = code
+        vals[cnt] = e
+        return cnt + 1
+    lo = 0
+    for k in range(1, K):
+        if vals[k] < vals[lo]:
+            lo = k
+    if e > vals[lo]:
+        cand[lo] = code
+        vals[lo] = e
+    return cnt
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _price_dse(G, h, m, E, hE, lo, up, z, inb, p, ps, me, tol, Binv, cand, vals, K):
+    # the K most violated constraints (relative violation > tol), then among them the largest
+    # violation^2 / (1 + |N_B^-T n_q|^2): dual steepest edge on a short list (the norm of the dual
+    # edge of q is sqrt(1 + |v|^2), v = N_B^-T n_q)
+    cnt = 0
+    for code in range(2 * p + me):
+        if inb[code]:
+            continue
+        f = constraint_rhs(code, lo, up, hE, h, p, me)
+        if not abs(f) < math.inf:
+            continue
+        t = constraint_dot(code, z, G, E, p, ps, me)
+        a = 0.0
+        if code < 2 * p:
+            a = abs(z[code % p])
+        else:
+            for j in range(p):
+                a += abs(E[code - 2 * p, j] * z[j])
+        e = (t - f) / (1.0 + abs(f) + a)
+        if e > tol:
+            cnt = _keep_top(cand, vals, cnt, K, code, e)
+    off = 2 * p + me
+    for i in range(m):
+        if inb[off + i]:
+            continue
+        f = h[i]
+        t = _rowdot(G, i, z, ps)
+        if not t - f > tol * (1.0 + abs(f)) * 0.5:  # screen: below this it is no candidate
+            continue
+        t = 0.0
+        a = 0.0
+        for j in range(ps):
+            g = G[i, j] * z[j]
+            t += g
+            a += abs(g)
+        e = (t - f) / (1.0 + abs(f) + a)
+        if e > tol:
+            cnt = _keep_top(cand, vals, cnt, K, off + i, e)
+    q = -1
+    best = -1.0
+    for c in range(cnt):
+        code = int(cand[c])
+        w = 1.0
+        for k in range(p):
+            t = 0.0
+            if code < p:
+                t = Binv[code, k]
+            elif code < 2 * p:
+                t = -Binv[code - p, k]
+            elif code < off:
+                for i in range(p):
+                    t += E[code - 2 * p, i] * Binv[i, k]
+            else:
+                for i in range(ps):
+                    t += G[code - off, i] * Binv[i, k]
+            w += t * t
+        score = vals[c] * vals[c] / w
+        if score > best:
+            best = score
+            q = code
     return q
 
 
@@ -259,74 +362,83 @@ def _dual_step(G, h, m, E, hE, lo, up, basis, Binv, z, lam, inb, a, v, q, p, ps,
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _primal_ratio(G, h, m, E, hE, lo, up, z, d, inb, p, ps, me, ptol_rel, bland):
-    # first constraint met along z + t d (Harris two-pass); returns (code or -1, step)
+def _primal_ratio(G, h, m, E, hE, lo, up, z, d, inb, p, ps, me, ptol_rel, bland, rs):
+    # first constraint met along z + t d (Harris two-pass); returns (code or -1, step).
+    # Pass 1 scans the constraints once, keeps (code, exact ratio, g'd) of the candidates in
+    # rs (3 per candidate) and the relaxed bound tmax; pass 2 looks at the candidates only.
     dn = 0.0
     for j in range(p):
         dn = max(dn, abs(d[j]))
     tmax = math.inf
     nall = 2 * p + me + m
-    for pass_ in range(2):
-        best = -1
-        bestgd = 0.0
-        bestr = math.inf
-        for code in range(nall):
-            if inb[code]:
+    cnt = 0
+    for code in range(nall):
+        if inb[code]:
+            continue
+        f = constraint_rhs(code, lo, up, hE, h, p, me)
+        if not abs(f) < math.inf:
+            continue
+        if code >= 2 * p + me:
+            i = code - 2 * p - me
+            if not _rowdot(G, i, d, ps) > 0.0:
                 continue
-            f = constraint_rhs(code, lo, up, hE, h, p, me)
-            if not abs(f) < math.inf:
+            gd = 0.0
+            gz = 0.0
+            gn = 0.0
+            az = 0.0
+            for j in range(ps):
+                gd += G[i, j] * d[j]
+                gz += G[i, j] * z[j]
+                gn += abs(G[i, j])
+                az += abs(G[i, j] * z[j])
+        else:
+            gd = constraint_dot(code, d, G, E, p, ps, me)
+            if not gd > 0.0:
                 continue
-            if code >= 2 * p + me:
-                i = code - 2 * p - me
-                gd = 0.0
-                gz = 0.0
+            gz = constraint_dot(code, z, G, E, p, ps, me)
+            gn = 1.0
+            az = 0.0
+            if code >= 2 * p:
                 gn = 0.0
-                az = 0.0
-                for j in range(ps):
-                    gd += G[i, j] * d[j]
-                    gz += G[i, j] * z[j]
-                    gn += abs(G[i, j])
-                    az += abs(G[i, j] * z[j])
+                for j in range(p):
+                    gn += abs(E[code - 2 * p, j])
+                    az += abs(E[code - 2 * p, j] * z[j])
             else:
-                gd = constraint_dot(code, d, G, E, p, ps, me)
-                if not gd > 0.0:
-                    continue
-                gz = constraint_dot(code, z, G, E, p, ps, me)
-                gn = 1.0
-                az = 0.0
-                if code >= 2 * p:
-                    gn = 0.0
-                    for j in range(p):
-                        gn += abs(E[code - 2 * p, j])
-                        az += abs(E[code - 2 * p, j] * z[j])
-                else:
-                    az = abs(z[code % p])
-            if not gd > 1e-11 * gn * dn:
-                continue
-            sl = f - gz
-            if sl < 0.0:
-                sl = 0.0
-            if pass_ == 0:
-                if bland:
-                    r = sl / gd
-                else:
-                    r = (sl + ptol_rel * (1.0 + abs(f) + az)) / gd
-                if r < tmax:
-                    tmax = r
-            else:
-                r = sl / gd
-                if bland:
-                    if r <= tmax * (1.0 + 1e-12) and (best < 0 or r < bestr * (1.0 - 1e-12)):
-                        best, bestr = code, r
-                elif r <= tmax and gd > bestgd:
-                    best, bestgd, bestr = code, gd, r
-        if tmax == math.inf:
-            return -1, 0.0
+                az = abs(z[code % p])
+        if not gd > 1e-11 * gn * dn:
+            continue
+        sl = f - gz
+        if sl < 0.0:
+            sl = 0.0
+        r = sl / gd
+        rr = r if bland else (sl + ptol_rel * (1.0 + abs(f) + az)) / gd
+        if rr < tmax:
+            tmax = rr
+        if r <= tmax * (1.0 + 1e-12):
+            rs[3 * cnt] = code
+            rs[3 * cnt + 1] = r
+            rs[3 * cnt + 2] = gd
+            cnt += 1
+    if tmax == math.inf:
+        return -1, 0.0
+    best = -1
+    bestgd = 0.0
+    bestr = math.inf
+    for k in range(cnt):
+        code = int(rs[3 * k])
+        r = rs[3 * k + 1]
+        gd = rs[3 * k + 2]
+        if bland:
+            if r <= tmax * (1.0 + 1e-12) and (best < 0 or r < bestr * (1.0 - 1e-12)):
+                best, bestr = code, r
+        elif r <= tmax and gd > bestgd:
+            best, bestgd, bestr = code, gd, r
     return best, bestr
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def simplex(G, h, m, E, hE, lo, up, c, basis, Binv, z, lam, inb, work, mode, max_iter, tols, refactor_every, info):
+def simplex(G, h, m, E, hE, lo, up, c, basis, Binv, z, lam, inb, work, mode, max_iter, tols, refactor_every, nfree,
+            info, rs):
     """Dual or primal simplex from ``basis`` (see the module notes); returns ``(status, iterations)``.
 
     Parameters
@@ -347,15 +459,21 @@ def simplex(G, h, m, E, hE, lo, up, c, basis, Binv, z, lam, inb, work, mode, max
         Out: vertex and multipliers.
     inb : uint8 array (>= 2p + me + m)
         Scratch: basis membership.
-    work : float64 array (p*p + 3p,)
+    work : float64 array (p*p + 3p + 32,)
         Scratch.
     mode : int
         0 dual simplex (the start must be dual feasible), 1 primal (primal feasible),
         2 whichever the start allows (dual first).
     max_iter : int
     tols : float64 array (3,)
-        ``[primal (pricing), dual, unused]`` relative tolerances.
+        ``[primal pricing, dual (Harris, start check), dual pricing (primal simplex)]`` relative tolerances.
     refactor_every : int
+    nfree : int
+        The first ``nfree`` extra rows are *free* (primal mode): equations that fix the
+        start point, which leave the basis first, in whichever direction improves the
+        objective, and never enter (a primal start from any feasible point, not only a vertex).
+    rs : float64 array (>= 3 (2p + me + m),)
+        Scratch of the primal ratio test.
     info : float64 array (p + 2,)
         Out: ``info[0]`` the entering code of an infeasibility proof (``v`` in
         ``info[2:]``), or the leaving position of an unbounded ray (ray in ``info[2:]``).
@@ -370,10 +488,14 @@ def simplex(G, h, m, E, hE, lo, up, c, basis, Binv, z, lam, inb, work, mode, max
         if basis[k] < 0 or basis[k] >= ncode or inb[basis[k]]:
             return NUMERICAL, 0
         inb[basis[k]] = 1
+    for k in range(nfree):
+        inb[2 * p + k] = 1  # free rows never enter
     M = work[0:p * p].reshape((p, p))
     a = work[p * p:p * p + p]
     v = work[p * p + p:p * p + 2 * p]
     d = work[p * p + 2 * p:p * p + 3 * p]
+    cand = work[p * p + 3 * p:p * p + 3 * p + _K]
+    vals = work[p * p + 3 * p + _K:p * p + 3 * p + 2 * _K]
     if not refactor(G, h, E, hE, lo, up, c, basis, Binv, z, lam, M):
         return NUMERICAL, 0
     ptol = tols[0]
@@ -406,12 +528,17 @@ def simplex(G, h, m, E, hE, lo, up, c, basis, Binv, z, lam, inb, work, mode, max
                 return NUMERICAL, it
             since = 0
         if mode == 0:
-            q = _price(G, h, m, E, hE, lo, up, z, inb, p, ps, me, ptol, bland)
+            if bland:
+                q = _price(G, h, m, E, hE, lo, up, z, inb, p, ps, me, ptol, True)
+            else:
+                q = _price_dse(G, h, m, E, hE, lo, up, z, inb, p, ps, me, ptol, Binv, cand, vals, _K)
             if q < 0:
                 if since > 0:
                     since = refactor_every  # certify on a fresh factorisation: one more look
                     continue
                 return OPTIMAL, it
+            f = constraint_rhs(q, lo, up, hE, h, p, me)
+            gap = constraint_dot(q, z, G, E, p, ps, me) - f
             kk, t = _dual_step(G, h, m, E, hE, lo, up, basis, Binv, z, lam, inb, a, v, q, p, ps, me, dtol, bland)
             if kk < 0:
                 if since > 0:
@@ -421,24 +548,45 @@ def simplex(G, h, m, E, hE, lo, up, c, basis, Binv, z, lam, inb, work, mode, max
                 for k in range(p):
                     info[2 + k] = v[k]
                 return INFEASIBLE, it
-            stalled = stalled + 1 if t == 0.0 else 0
+            # a pivot that lowers the objective by no more than rounding counts as degenerate
+            stalled = stalled + 1 if t * gap <= 1e-13 * (1.0 + abs(_obj(c, z, p))) else 0
         else:
             lmax = 0.0
             for k in range(p):
                 lmax = max(lmax, abs(lam[k]))
             kk = -1
+            sgn = -1.0
             for k in range(p):
-                if lam[k] < -dtol * (lmax + cn):
-                    if kk < 0 or (bland and basis[k] < basis[kk]) or (not bland and lam[k] < lam[kk]):
+                if 2 * p <= basis[k] < 2 * p + nfree:
+                    kk = k
+                    sgn = 1.0 if lam[k] >= 0.0 else -1.0
+                    break
+            bests = 0.0
+            for k in range(p):
+                if nfree > 0 and kk >= 0 and 2 * p <= basis[kk] < 2 * p + nfree:
+                    break
+                if lam[k] < -tols[2] * (lmax + cn):
+                    # steepest edge: lam_k^2 / |column k of N_B^-1|^2 (the edge direction)
+                    w = 0.0
+                    for i in range(p):
+                        w += Binv[i, k] * Binv[i, k]
+                    sc = lam[k] * lam[k] / w
+                    if kk < 0 or (bland and basis[k] < basis[kk]) or (not bland and sc > bests):
                         kk = k
+                        bests = sc
             if kk < 0:
                 if since > 0:
                     since = refactor_every
                     continue
                 return OPTIMAL, it
             for i in range(p):
-                d[i] = -Binv[i, kk]
-            q, t = _primal_ratio(G, h, m, E, hE, lo, up, z, d, inb, p, ps, me, ptol, bland)
+                d[i] = sgn * Binv[i, kk]
+            q, t = _primal_ratio(G, h, m, E, hE, lo, up, z, d, inb, p, ps, me, ptol, bland, rs)
+            if q < 0 and sgn > 0 and lam[kk] == 0.0 and 2 * p <= basis[kk] < 2 * p + nfree:
+                sgn = -1.0  # a free row with no multiplier: either direction, try the other
+                for i in range(p):
+                    d[i] = -d[i]
+                q, t = _primal_ratio(G, h, m, E, hE, lo, up, z, d, inb, p, ps, me, ptol, bland, rs)
             if q < 0:
                 info[0] = kk
                 for k in range(p):
@@ -452,10 +600,12 @@ def simplex(G, h, m, E, hE, lo, up, c, basis, Binv, z, lam, inb, work, mode, max
                 v[k] = s
             if v[kk] == 0.0:
                 return NUMERICAL, it
+            lk = lam[kk]
             for i in range(p):
                 z[i] += t * d[i]
             _pivot(Binv, v, kk, p)
-            inb[basis[kk]] = 0
+            if not 2 * p <= basis[kk] < 2 * p + nfree:
+                inb[basis[kk]] = 0
             basis[kk] = q
             inb[q] = 1
             for k in range(p):
@@ -463,7 +613,7 @@ def simplex(G, h, m, E, hE, lo, up, c, basis, Binv, z, lam, inb, work, mode, max
                 for i in range(p):
                     s += Binv[i, k] * c[i]
                 lam[k] = s
-            stalled = stalled + 1 if t == 0.0 else 0
+            stalled = stalled + 1 if t * sgn * lk <= 1e-13 * (1.0 + abs(_obj(c, z, p))) else 0
         since += 1
     return ITERATION_LIMIT, max_iter
 
@@ -559,6 +709,7 @@ class IncrementalLP:
         self.m = 0
         self._bases = {}
         self._inb = np.zeros(cap + 64, dtype=np.uint8)
+        self._rs = np.zeros(3 * (cap + 64))
         self.n_solves = 0
         self.n_pivots = 0
         self.n_cold = 0
@@ -572,7 +723,7 @@ class IncrementalLP:
     @property
     def nbytes(self):
         """Bytes held by the row store (capacity included)."""
-        return int(self._G.nbytes + self._h.nbytes + self._inb.nbytes)
+        return int(self._G.nbytes + self._h.nbytes + self._inb.nbytes + self._rs.nbytes)
 
     def add_rows(self, G, h):
         """Append rows ``G`` (k, width) with right-hand sides ``h`` (k,); returns the index of the first.
@@ -641,7 +792,7 @@ class IncrementalLP:
         """An independent copy (rows and bases)."""
         new = object.__new__(IncrementalLP)
         new.__dict__.update(self.__dict__)
-        new._G, new._h, new._inb = self._G.copy(), self._h.copy(), self._inb.copy()
+        new._G, new._h, new._inb, new._rs = self._G.copy(), self._h.copy(), self._inb.copy(), self._rs.copy()
         new._bases = {k: b.copy() for k, b in self._bases.items()}
         return new
 
@@ -704,7 +855,7 @@ class IncrementalLP:
         return codes, lo, up, art
 
     # --------------------------------------------------------------- solve
-    def solve(self, c, lower, upper, key=None, E=None, hE=None, start=None, mode=2):
+    def solve(self, c, lower, upper, key=None, E=None, hE=None, start=None, mode=2, free_point=None):
         """Maximise ``c'z`` over the stored rows, the extra rows ``E z <= hE`` and ``lower <= z <= upper``.
 
         The start is ``start`` (kernel codes), else the basis stored under ``key``, else
@@ -722,6 +873,9 @@ class IncrementalLP:
         start : int array (p,), optional
         mode : int
             0 dual, 1 primal, 2 whichever the start allows.
+        free_point : array_like (p,), optional
+            A feasible point: when no stored basis works, the primal simplex starts
+            there (free rows ``z_j = free_point_j`` leave first), before the bounds are tried.
 
         Returns
         -------
@@ -739,9 +893,11 @@ class IncrementalLP:
         E = np.ascontiguousarray(E, dtype=np.float64)
         hE = np.ascontiguousarray(hE, dtype=np.float64)
         me = E.shape[0]
-        ncode = 2 * p + me + self.m
+        ncode = 3 * p + me + self.m
         if self._inb.shape[0] < ncode:
             self._inb = np.zeros(2 * ncode, dtype=np.uint8)
+        if self._rs.shape[0] < 3 * ncode:
+            self._rs = np.zeros(6 * ncode)
         self.n_solves += 1
         tried = []
         if start is not None:
@@ -750,42 +906,121 @@ class IncrementalLP:
             b = self.stored_basis(key, p, me)
             if b is not None:
                 tried.append((b, mode))
+        if free_point is not None:
+            tried.append((np.ascontiguousarray(free_point, dtype=np.float64), -1))
         tried.append((None, 0))
         sol = None
         for basis0, md in tried:
             sol = self._solve_from(c, lo, up, E, hE, basis0, md, config)
-            sol.warm = basis0 is not None
+            sol.warm = basis0 is not None and md >= 0
             if sol.certified:
                 break
         if sol.certified and sol.status == "optimal" and key is not None:
             self.store_basis(key, sol.basis, p, me)
         return sol
 
+    def _recession_ray(self, c, lo, up, E, hE):
+        cone = IncrementalLP(self.ps, max(self.m, 1))
+        G, h = self.rows
+        fin = np.isfinite(h)
+        cone.add_rows(G[fin], np.zeros(int(fin.sum())))
+        dlo = np.where(np.isfinite(lo), 0.0, -1.0)
+        dup = np.where(np.isfinite(up), 0.0, 1.0)
+        finE = np.isfinite(hE)
+        sol = cone.solve(c, dlo, dup, E=E[finE], hE=np.zeros(int(finE.sum())))
+        if sol.status == "optimal" and sol.certified and sol.value > 0:
+            return sol.z
+        return np.zeros_like(c)
+
+    def _run(self, c, E, hE, lo, up, basis, Binv, z, lam, work, mode, max_iter, tols, info, config, nfree=0):
+        """The kernel, with the dual simplex on perturbed costs and a primal cleanup on the true ones.
+
+        A dual feasible start gets :math:`c' = c + N_B^\top\delta` with small positive
+        :math:`\delta` (``config.LP_COST_PERTURBATION`` times ``1 + max lambda``, spread
+        deterministically): every multiplier of the start is then positive, and the
+        ties that make a dual simplex stall on many nearly parallel rows are broken.
+        The optimal basis for :math:`c'` is primal feasible; the primal simplex on
+        :math:`c` from it (usually no pivot) ends at the optimum of the true LP, which
+        is the one certified.
+        """
+        p = c.shape[0]
+        G, h = self._G, self._h
+        every = int(config.LP_REFACTOR_EVERY)
+        if mode == 1:
+            return simplex(G, h, self.m, E, hE, lo, up, c, basis, Binv, z, lam, self._inb, work, 1, max_iter, tols,
+                           every, nfree, info, self._rs)
+        M = np.empty((p, p))
+        if not refactor(G, h, E, hE, lo, up, c, basis, Binv, z, lam, M):
+            return NUMERICAL, 0
+        top = float(np.abs(lam).max()) + float(np.abs(c).max())
+        if (lam < -config.LP_DUAL_RTOL * top).any():
+            if mode == 0:
+                return NO_START, 0
+            return simplex(G, h, self.m, E, hE, lo, up, c, basis, Binv, z, lam, self._inb, work, 2, max_iter, tols,
+                           every, 0, info, self._rs)
+        eps = config.LP_COST_PERTURBATION
+        if eps > 0:
+            delta = eps * top * (0.5 + np.modf(np.arange(1, p + 1) * 0.6180339887498949)[0])
+            delta += np.maximum(-lam, 0.0)
+            cp = c + _normals(basis, G[:self.m], E, p).T @ delta
+            code, it = simplex(G, h, self.m, E, hE, lo, up, cp, basis, Binv, z, lam, self._inb, work, 0, max_iter,
+                               tols, every, 0, info, self._rs)
+            if code != OPTIMAL:
+                return code, it
+        else:
+            it = 0
+        code, it2 = simplex(G, h, self.m, E, hE, lo, up, c, basis, Binv, z, lam, self._inb, work, 1, max_iter, tols,
+                            every, 0, info, self._rs)
+        return code, it + it2
+
     def _solve_from(self, c, lo, up, E, hE, basis0, mode, config):
         p = c.shape[0]
         me = E.shape[0]
         art = []
+        nfree = 0
+        E_run, hE_run = E, hE
         if basis0 is None:
             basis, lo_k, up_k, art = self.cold_basis(c, lo, up)
             self.n_cold += 1
+        elif mode == -1:
+            # primal start from a feasible point: free rows z_j = point_j (fixed variables: a bound)
+            z0 = basis0
+            freej = np.flatnonzero(~(lo == up))
+            nfree = freej.size
+            Ef = np.zeros((nfree, p))
+            Ef[np.arange(nfree), freej] = 1.0
+            E_run = np.ascontiguousarray(np.vstack([Ef, E]))
+            hE_run = np.ascontiguousarray(np.concatenate([z0[freej], hE]))
+            basis = np.empty(p, dtype=np.int64)
+            basis[freej] = 2 * p + np.arange(nfree)
+            fixed = np.flatnonzero(lo == up)
+            basis[fixed] = fixed
+            lo_k, up_k = lo, up
+            mode = 1
         else:
             basis, lo_k, up_k = basis0.copy(), lo, up
-        tols = np.array([config.LP_PRICE_RTOL, config.LP_DUAL_RTOL, 0.0])
+        tols = np.array([config.LP_PRICE_RTOL, config.LP_DUAL_RTOL, config.LP_PRICE_RTOL])
         vtol = np.array([config.LP_PRIMAL_RTOL, config.LP_DUAL_RTOL, config.LP_GAP_RTOL,
                          config.SMALL_LP_UNIQUE_RTOL, config.SMALL_LP_ZERO_RTOL, config.SMALL_LP_DEGENERATE_RTOL])
         Binv = np.empty((p, p))
         z = np.empty(p)
         lam = np.empty(p)
-        work = np.empty(p * p + 3 * p)
+        work = np.empty(p * p + 3 * p + 2 * _K)
         info = np.zeros(p + 2)
         chk = np.full(5, np.nan)
         max_iter = int(config.LP_MAX_ITER_FACTOR * (self.m + 2 * p + me) + 10 * p)
         pivots = 0
         for _grow in range(4):
-            code, it = simplex(self._G, self._h, self.m, E, hE, lo_k, up_k, c, basis, Binv, z, lam, self._inb, work,
-                               mode, max_iter, tols, int(config.LP_REFACTOR_EVERY), info)
+            code, it = self._run(c, E_run, hE_run, lo_k, up_k, basis, Binv, z, lam, work, mode, max_iter, tols, info,
+                                 config, nfree)
             pivots += int(it)
             self.n_pivots += int(it)
+            if nfree:
+                off = 2 * p
+                if code == OPTIMAL and ((basis >= off) & (basis < off + nfree)).any():
+                    code = NUMERICAL  # a free row could not leave
+                basis = np.where(basis >= off + nfree, basis - nfree, basis)
+                nfree = 0
             if code != OPTIMAL or not art:
                 break
             # an artificial bound that carries a multiplier limits the optimum: move it out, warm
@@ -793,8 +1028,9 @@ class IncrementalLP:
             if not pos:
                 break
             if _grow == 3:
-                # still binding: a ray along its column of N_B^{-1} (c'd = lam_k > 0)
-                d = Binv[:, pos[0]].copy()
+                # still binding: look for a ray, max c'd over the recession cone (rows with right-hand
+                # side 0, d in a unit box that respects the finite bounds)
+                d = self._recession_ray(c, lo, up, E, hE)
                 out = LPSolution("unbounded", value=math.inf)
                 out.certified = certify_ray(d, c, self.rows[0], self.rows[1], E, hE, lo, up, config.LP_PRIMAL_RTOL)
                 if not out.certified:
@@ -810,6 +1046,8 @@ class IncrementalLP:
             mode = 0
         G, h = self.rows
         if code == OPTIMAL:
+            self._inb[:] = 0
+            self._inb[basis] = 1
             certify_basis(self._G, self._h, self.m, E, hE, lo_k, up_k, c, basis, z, lam, self._inb, chk)
             v = int(verdict(chk, vtol))
             out = LPSolution("optimal", certified=v >= 0, z=z.copy(), value=float(c @ z))

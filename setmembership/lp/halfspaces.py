@@ -45,6 +45,7 @@ class HalfspaceLP:
         self.ends = None
         self.src = None
         self.last_tiebreak = None
+        self.centre = None
 
     def clear(self, capacity=64):
         """Drop every row and basis (the owner rebuilds).
@@ -57,6 +58,7 @@ class HalfspaceLP:
         self.ends = None
         self.src = None
         self.last_tiebreak = None
+        self.centre = None
 
     @property
     def m(self):
@@ -91,6 +93,7 @@ class HalfspaceLP:
         new.ends = None if self.ends is None else self.ends.copy()
         new.src = self.src
         new.last_tiebreak = None
+        new.centre = self.centre
         return new
 
     def radius_at(self, x):
@@ -118,7 +121,29 @@ class HalfspaceLP:
         if not (sol.certified and sol.status == "optimal"):
             return None
         x = sol.z[:n] + 0.0
-        return x, self.radius_at(x), sol
+        r = self.radius_at(x)
+        self.centre = (x, self.lp.m) if r >= 0 else None
+        return x, r, sol
+
+    def interior_point(self, L, U):
+        """A point of the set (the last Chebyshev centre while no new row cuts it, else a new one), or None.
+
+        Parameters
+        ----------
+        L, U : ndarray (n,)
+        """
+        if self.centre is not None:
+            x, m = self.centre
+            if m == self.lp.m:
+                return x
+            An, bn = self.rows
+            if m < self.lp.m and (An[m:] @ x <= bn[m:]).all():
+                self.centre = (x, self.lp.m)
+                return x
+        out = self.chebyshev(L, U)
+        if out is None or out[1] < 0:
+            return None
+        return out[0]
 
     def tiebreak(self, r_min, reference, L, U, start):
         """The L1 tie-break towards ``reference`` over ``r >= r_min``, from the Chebyshev solution ``start``.
@@ -179,7 +204,9 @@ class HalfspaceLP:
         n = self.n
         c = np.r_[d, 0.0]
         lo, up = np.r_[L, 0.0], np.r_[U, 0.0]
-        sol = self.lp.solve(c, lo, up, key=key if key is not None else "support")
+        x0 = self.interior_point(L, U)
+        sol = self.lp.solve(c, lo, up, key=key if key is not None else "support",
+                            free_point=None if x0 is None else np.r_[x0, 0.0])
         if not sol.certified:
             return None
         if sol.status == "infeasible":

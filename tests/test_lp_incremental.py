@@ -1,0 +1,208 @@
+"""The incremental, warm-started, certified LP (setmembership.lp) against HiGHS."""
+
+import numpy as np
+import pytest
+from scipy.optimize import linprog
+
+from setmembership import Box, PolytopeEstimator, Status, config
+from setmembership.lp.certify import certify_infeasible
+from setmembership.lp.dual_simplex import IncrementalLP
+from setmembership.lp.halfspaces import HalfspaceLP
+from setmembership.lp.highs import tiebreak_lp
+
+
+def highs(c, A, b, lo, up):
+    bounds = [(None if not np.isfinite(l) else l, None if not np.isfinite(u) else u) for l, u in zip(lo, up)]
+    return linprog(-c, A_ub=A, b_ub=b, bounds=bounds, method="highs",
+                   options={"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10})
+
+
+def solve(c, A, b, lo, up, **kw):
+    lp = IncrementalLP(A.shape[1])
+    lp.add_rows(A, b)
+    return lp.solve(c, lo, up, **kw), lp
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_lps_agree_with_highs(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(40):
+        n = int(rng.integers(2, 9))
+        m = int(rng.integers(1, 80))
+        A = rng.normal(size=(m, n)) * rng.uniform(0.1, 10, size=(m, 1))
+        b = rng.normal(size=m) if rng.random() < 0.3 else A @ rng.normal(size=n) * 0.1 + rng.uniform(0.1, 1, m)
+        lo, up = -rng.uniform(1, 5, n), rng.uniform(1, 5, n)
+        c = rng.normal(size=n)
+        sol, lp = solve(c, A, b, lo, up)
+        ref = highs(c, A, b, lo, up)
+        assert sol.certified
+        if ref.status == 0:
+            assert sol.status == "optimal"
+            assert abs(sol.value + ref.fun) <= 1e-8 * (1 + abs(ref.fun))
+            assert (A @ sol.z - b <= 1e-9 * (1 + np.abs(b) + np.abs(A) @ np.abs(sol.z))).all()
+        else:
+            assert ref.status == 2 and sol.status == "infeasible"
+
+
+def test_degenerate_many_rows_through_one_point_and_duplicates():
+    rng = np.random.default_rng(3)
+    n = 5
+    x0 = rng.normal(size=n)
+    D = rng.normal(size=(200, n))
+    A = np.vstack([D, D[:50], D[:50] * 3.0])          # 200 rows through x0, 100 duplicates (scaled)
+    b = A @ x0
+    lo, up = x0 - 10, x0 + 10
+    for _ in range(20):
+        c = rng.normal(size=n)
+        sol, _ = solve(c, A, b, lo, up)
+        ref = highs(c, A, b, lo, up)
+        assert sol.certified and sol.status == ref_status(ref)
+        if ref.status == 0:
+            assert abs(sol.value + ref.fun) <= 1e-8 * (1 + abs(ref.fun))
+
+
+def ref_status(ref):
+    return {0: "optimal", 2: "infeasible", 3: "unbounded"}[ref.status]
+
+
+def test_thin_set():
+    rng = np.random.default_rng(4)
+    n = 6
+    a = rng.normal(size=n)
+    A = np.vstack([a, -a, rng.normal(size=(30, n))])
+    b = np.r_[1.0 + 1e-9, -1.0, np.full(30, 5.0)]
+    lo, up = -np.full(n, 3.0), np.full(n, 3.0)
+    for _ in range(10):
+        c = rng.normal(size=n)
+        sol, _ = solve(c, A, b, lo, up)
+        ref = highs(c, A, b, lo, up)
+        assert sol.certified and sol.status == "optimal"
+        assert abs(sol.value + ref.fun) <= 1e-7 * (1 + abs(ref.fun))
+        assert abs(a @ sol.z - 1.0) <= 2e-9
+
+
+def test_unbounded_direction_needs_the_box():
+    # {x1 >= 0, x2 >= 0, x1 - x2 <= 1}: max x1 + x2 is unbounded
+    A = np.array([[-1.0, 0.0], [0.0, -1.0], [1.0, -1.0]])
+    b = np.array([0.0, 0.0, 1.0])
+    c = np.array([1.0, 1.0])
+    sol, _ = solve(c, A, b, np.full(2, -np.inf), np.full(2, np.inf))
+    assert sol.status == "unbounded" and sol.certified
+    assert c @ sol.ray > 0 and (A @ sol.ray <= 1e-12).all()
+    sol, _ = solve(c, A, b, np.full(2, -5.0), np.full(2, 5.0))
+    assert sol.status == "optimal" and sol.certified and sol.value == pytest.approx(10.0)
+    # bounded without a box: max -x1 - x2 over the same set is 0
+    sol, _ = solve(-c, A, b, np.full(2, -np.inf), np.full(2, np.inf))
+    assert sol.status == "optimal" and sol.certified and abs(sol.value) < 1e-12
+
+
+def test_infeasible_with_certificate():
+    rng = np.random.default_rng(5)
+    n = 4
+    a = rng.normal(size=n)
+    A = np.vstack([a, -a, rng.normal(size=(10, n))])
+    b = np.r_[1.0, -1.0 - 1e-6, np.full(10, 2.0)]            # a'x <= 1 and a'x >= 1 + 1e-6
+    lo, up = -np.full(n, 10.0), np.full(n, 10.0)
+    sol, lp = solve(rng.normal(size=n), A, b, lo, up)
+    assert sol.status == "infeasible" and sol.certified
+    G, h = lp.rows
+    assert certify_infeasible(sol.basis, sol.lam, G, h, np.zeros((0, n)), np.zeros(0), lo, up)
+    # the same multipliers do not prove a feasible LP infeasible
+    h2 = h.copy()
+    h2[1] = -1.0 + 1e-6
+    assert not certify_infeasible(sol.basis, sol.lam, G, h2, np.zeros((0, n)), np.zeros(0), lo, up)
+    assert highs(np.zeros(n), A, b, lo, up).status == 2
+
+
+def strips(rng, n, k, noise=1.0):
+    theta = rng.normal(size=n)
+    Phi = rng.normal(size=(k, n)) * rng.uniform(0.2, 5.0, size=(k, 1))
+    y = Phi @ theta + rng.uniform(-noise, noise, size=k)
+    return theta, Phi, y
+
+
+def test_replay_of_strips_warm_chebyshev_and_tiebreak_match_highs():
+    """Strips of a 36-parameter linear model added one at a time: every warm re-solve certified, its
+    radius equal to a cold HiGHS solve's, the tie-broken centre equal to HiGHS' tie-break."""
+    rng = np.random.default_rng(6)
+    n = 36
+    theta, Phi, y = strips(rng, n, 600)
+    L, U = -np.full(n, 20.0), np.full(n, 20.0)
+    H = HalfspaceLP(n)
+    H.add(np.vstack([np.eye(n), -np.eye(n)]), np.r_[U, -L])
+    warm = 0
+    for k in range(Phi.shape[0]):
+        nr = np.linalg.norm(Phi[k])
+        H.add(np.vstack([Phi[k], -Phi[k]]) / nr, np.array([y[k] + 1.0, -(y[k] - 1.0)]) / nr)
+        out = H.chebyshev(L, U)
+        assert out is not None
+        x, r, sol = out
+        warm += sol.warm
+        if k % 150 == 149:
+            An, bn = H.rows
+            c = np.r_[np.zeros(n), 1.0]
+            ref = linprog(-c, A_ub=np.hstack([An, np.ones((An.shape[0], 1))]), b_ub=bn,
+                          bounds=[(None, None)] * (n + 1), method="highs")
+            assert abs(r - ref.x[n]) <= 1e-7 * abs(ref.x[n])
+            r_min = r - config.LP_TIE_RTOL * abs(r)
+            ref_point = np.zeros(n)
+            xt = H.tiebreak(r_min, ref_point, L, U, sol)
+            rt = tiebreak_lp(An, bn, r, ref_point)
+            if xt is not None:  # certified and unique: the point of any exact solver
+                np.testing.assert_allclose(xt, rt.x[:n], atol=1e-6 * (1 + np.abs(rt.x[:n]).max()))
+    assert warm >= Phi.shape[0] - 1
+
+
+def test_estimator_lps_match_the_highs_path(monkeypatch):
+    """interval_hull and predict_interval by the incremental LP bound the set like HiGHS does; with
+    nothing certifiable every LP goes to HiGHS and is counted."""
+    rng = np.random.default_rng(7)
+    n = 8
+    theta, Phi, y = strips(rng, n, 200, noise=0.5)
+    est = PolytopeEstimator(Box(-10 * np.ones(n), 10 * np.ones(n)))
+    est.update_batch(Phi, y, 0.5)
+    lo, hi = est.interval_hull()
+    c, r = est.chebyshev_center()
+    P = rng.normal(size=(5, n))
+    plo, phi_ = est.predict_interval(P)
+    assert est.n_lp_fallbacks == 0
+    assert (lo <= theta).all() and (theta <= hi).all()
+    ref = est.copy()
+    ref._lp.clear()
+    with monkeypatch.context() as mp:
+        mp.setattr(config, "LP_PRIMAL_RTOL", -1.0)            # nothing certified: all by HiGHS
+        lo2, hi2 = ref.interval_hull()
+        plo2, phi2 = ref.predict_interval(P)
+        c2, r2 = ref.chebyshev_center()
+    assert ref.n_lp_fallbacks > 2 * n
+    scale = 1e-7 * (1 + np.abs(hi2 - lo2).max())
+    np.testing.assert_allclose(lo, lo2, atol=scale)
+    np.testing.assert_allclose(hi, hi2, atol=scale)
+    np.testing.assert_allclose(plo, plo2, atol=1e-7 * (1 + np.abs(plo2).max()))
+    np.testing.assert_allclose(phi_, phi2, atol=1e-7 * (1 + np.abs(phi2).max()))
+    assert abs(r - r2) <= 1e-7 * r2
+    np.testing.assert_allclose(c, c2, atol=1e-6)
+
+
+def test_estimator_lp_state_survives_copy_reset_and_rollback():
+    rng = np.random.default_rng(8)
+    n = 4
+    theta, Phi, y = strips(rng, n, 60, noise=0.3)
+    est = PolytopeEstimator(Box(-5 * np.ones(n), 5 * np.ones(n)), on_inconsistent="status")
+    est.update_batch(Phi[:30], y[:30], 0.3)
+    c1, r1 = est.chebyshev_center()
+    twin = est.copy()
+    est.update_batch(Phi[30:], y[30:], 0.3)
+    c2, _ = est.chebyshev_center()
+    assert est._lp.m == twin._lp.m + 2 * (est.n_strips - twin.n_strips)
+    np.testing.assert_array_equal(twin.chebyshev_center(c1)[0], twin.chebyshev_center(c1)[0])
+    assert abs(twin.chebyshev_center()[1] - r1) <= 1e-9 * r1
+    # an inconsistent strip leaves the set (and its LP answers) as they were
+    before = est.interval_hull()
+    assert est.update(Phi[0], y[0] + 100.0, 0.1) == Status.INCONSISTENT
+    after = est.interval_hull()
+    np.testing.assert_allclose(before, after, atol=1e-9)
+    est.reset()
+    lo, hi = est.interval_hull()
+    np.testing.assert_allclose(lo, -5 * np.ones(n), atol=1e-8)
+    np.testing.assert_allclose(hi, 5 * np.ones(n), atol=1e-8)
