@@ -302,3 +302,10 @@ __all__ += ["LP_PRIMAL_RTOL", "LP_DUAL_RTOL", "LP_GAP_RTOL", "LP_PRICE_RTOL", "L
 LP_COST_PERTURBATION = 1e-7
 
 __all__ += ["LP_COST_PERTURBATION"]
+
+#: Incremental LP: the primal simplex runs on rows relaxed by this times ``1 + |h_i|``
+#: (times 0.5..1.5, deterministic), then the dual simplex restores the true rows from its
+#: optimal basis (the answer certified is the true LP's).
+LP_RHS_PERTURBATION = 0.0
+
+__all__ += ["LP_RHS_PERTURBATION"]

@@ -306,6 +306,8 @@ def _vertex(G, h, basis, z, work):
 def certificate(G, h, c, z, basis, nb, lam, out):
     """The certificate's numbers (see the module notes), written to ``out`` (float64, 5).
 
+    The LP is ``max c'z`` s.t. ``G z <= h``; ``basis[:nb]`` holds the working rows and ``lam`` their multipliers.
+
     ``out = [primal violation, smallest multiplier / largest, dual residual,
     duality gap, smallest slack of the rows outside the basis]``, each relative
     as in the module notes (the slack relative to ``1 + |h_i| + |g_i|'|z|``).
@@ -473,6 +475,8 @@ def _min_slack(An, bn, x):
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def centre_kernel(An, bn, x0, ref, unique_shortcut, fw, iw, inb, tol, tie_rtol, feas_tol, iter_factor, xout):
     """Both stages of :func:`tiebroken_centre` in one compiled call (scratch ``fw``, ``iw``, ``inb``).
+
+    Inputs: unit rows ``An``, ``bn``; stage-1 start ``x0``; tie-break reference ``ref``; ``unique_shortcut`` as in :func:`tiebroken_centre`; certificate tolerances ``tol`` (:func:`_tolerances`); ``tie_rtol`` (``config.LP_TIE_RTOL``), ``feas_tol`` (``config.LP_FEASIBILITY_TOL``), ``iter_factor`` (``config.SMALL_LP_MAX_ITER_FACTOR``).
 
     Returns ``(code, radius)``: code 1 (the unique stage-1 optimum) or 2 (the
     tie-break's point) with the centre in ``xout``; a negative code is the
@@ -651,6 +655,8 @@ def maximise(c, G, h, z0, max_iter=None):
 def solve(c, A, b, max_iter=None):
     r"""Maximise :math:`c^\top x` subject to :math:`A x \le b` (free variables), from scratch.
 
+    ``max_iter`` caps the iterations of each phase (default as in :func:`maximise`).
+
     Phase 1 maximises :math:`-s` subject to :math:`A x - s \le b`,
     :math:`s \ge 0`, from :math:`x = 0`, :math:`s = \max(0, \max_i -b_i)`; a
     certified positive optimum :math:`s^*` proves the LP infeasible (its
@@ -699,6 +705,8 @@ def solve(c, A, b, max_iter=None):
 def chebyshev(An, bn, x0):
     r"""Largest inscribed ball of :math:`\{x : \hat A x \le \hat b\}` (unit rows), solved around ``x0``.
 
+    ``An``, ``bn``: the unit rows and their right-hand sides.
+
     The LP :math:`\max r` s.t. :math:`\hat a_i^\top d + r \le \hat b_i - \hat a_i^\top x_0`
     in :math:`(d, r)` from :math:`d = 0`, :math:`r = \min_i(\hat b_i - \hat a_i^\top x_0)`
     (feasible for any ``x0``; a point inside keeps the numbers small).
@@ -727,6 +735,8 @@ def chebyshev(An, bn, x0):
 
 def tiebreak(An, bn, r1, reference, x_start):
     r"""The tie-break of :func:`setmembership._scipy.tiebreak_lp`, solved from ``x_start``.
+
+    ``An``, ``bn``: the unit rows and right-hand sides; ``r1`` the stage-1 radius.
 
     Variables :math:`(x, r, t)` (shifted by ``reference``), maximise
     :math:`-\sum_j t_j` s.t. :math:`\hat a_i^\top x + r \le \hat b_i`,
@@ -763,6 +773,8 @@ def _give_up(reason):
 
 def tiebroken_centre(An, bn, x0, reference, unique_shortcut=True):
     r"""The tie-broken Chebyshev centre by this solver, or ``None`` when it cannot certify it.
+
+    ``An``, ``bn``: the unit rows and their right-hand sides.
 
     Both stages run in one compiled call (:func:`centre_kernel`, the same
     builders, solver and certificate as :func:`chebyshev` and :func:`tiebreak`).

@@ -919,6 +919,90 @@ class IncrementalLP:
             self.store_basis(key, sol.basis, p, me)
         return sol
 
+    def solve_sifted(self, c, lower, upper, E, hE, start, near, mode=1, max_rounds=20, free_point=None, key=None):
+        """:meth:`solve` from ``start`` over the rows ``near`` first, adding the rows its answer violates.
+
+        The LP over a subset of the rows is a relaxation: when its optimum satisfies
+        every stored row it is optimal for the whole LP. Rows it violates are added and
+        the subset LP is solved again from its last basis (still dual feasible: the dual
+        simplex, a few pivots). Each pivot scans only the subset. The answer is certified
+        on all rows (and returned in the codes of this LP).
+
+        Parameters
+        ----------
+        c, lower, upper, E, hE, start, mode
+            As in :meth:`solve` (``start`` in the codes of this LP; its rows must be in ``near``).
+        near : int array
+            Indices of the stored rows to start with.
+        max_rounds : int
+            Rounds of adding violated rows before the whole LP is solved instead.
+        free_point : array_like (p,), optional
+            Start there instead (``start`` None), as in :meth:`solve`.
+        key : hashable, optional
+            Where the certified optimal basis is stored.
+        """
+        from .. import config
+
+        c = np.ascontiguousarray(c, dtype=np.float64)
+        p = c.shape[0]
+        lo = np.ascontiguousarray(lower, dtype=np.float64)
+        up = np.ascontiguousarray(upper, dtype=np.float64)
+        E = np.ascontiguousarray(E, dtype=np.float64)
+        hE = np.ascontiguousarray(hE, dtype=np.float64)
+        me = E.shape[0]
+        off = 2 * p + me
+        G, h = self.rows
+        sub = np.unique(np.asarray(near, dtype=np.int64))
+        if start is not None:
+            sub = np.union1d(sub, start[start >= off] - off)
+        pos = np.full(self.m, -1, dtype=np.int64)
+        pos[sub] = np.arange(sub.size)
+        tmp = IncrementalLP(self.ps, max(sub.size * 2, 16))
+        tmp.add_rows(G[sub], h[sub])
+        basis = None if start is None else np.where(start >= off, pos[np.maximum(start - off, 0)] + off, start)
+        sol = None
+        for _ in range(max_rounds):
+            sol = tmp.solve(c, lo, up, E=E, hE=hE, start=basis, mode=mode, free_point=free_point)
+            self.n_pivots += sol.pivots
+            if sol.status != "optimal":
+                break
+            z = sol.z
+            Gz = G @ z[:self.ps]
+            viol = Gz - h > config.LP_PRICE_RTOL * (1.0 + np.abs(h) + np.abs(G) @ np.abs(z[:self.ps]))
+            viol[sub] = False
+            if not viol.any():
+                break
+            new = np.flatnonzero(viol)
+            pos[new] = sub.size + np.arange(new.size)
+            sub = np.concatenate([sub, new])
+            tmp.add_rows(G[new], h[new])
+            basis, mode = sol.basis, 2
+        else:
+            sol = None
+        self.n_solves += 1
+        if sol is None or sol.status != "optimal":
+            return self.solve(c, lo, up, E=E, hE=hE, start=start, mode=1, free_point=free_point, key=key)
+        full = np.where(sol.basis >= off, sub[np.maximum(sol.basis - off, 0)] + off, sol.basis)
+        chk = np.full(5, np.nan)
+        ncode = 2 * p + me + self.m
+        if self._inb.shape[0] < ncode:
+            self._inb = np.zeros(2 * ncode, dtype=np.uint8)
+        self._inb[:] = 0
+        self._inb[full] = 1
+        vtol = np.array([config.LP_PRIMAL_RTOL, config.LP_DUAL_RTOL, config.LP_GAP_RTOL,
+                         config.SMALL_LP_UNIQUE_RTOL, config.SMALL_LP_ZERO_RTOL, config.SMALL_LP_DEGENERATE_RTOL])
+        certify_basis(self._G, self._h, self.m, E, hE, lo, up, c, full, sol.z, sol.lam, self._inb, chk)
+        v = int(verdict(chk, vtol))
+        out = LPSolution("optimal" if v >= 0 else "failed", certified=v >= 0, z=sol.z, value=sol.value)
+        out.basis, out.lam, out.checks, out.pivots = full, sol.lam, chk, sol.pivots
+        out.unique = {1: True, 0: False}.get(v)
+        out.warm = True
+        if v < 0:
+            out.message = "optimum not certified on all rows"
+        elif key is not None:
+            self.store_basis(key, full, p, me)
+        return out
+
     def _recession_ray(self, c, lo, up, E, hE):
         cone = IncrementalLP(self.ps, max(self.m, 1))
         G, h = self.rows
@@ -947,8 +1031,23 @@ class IncrementalLP:
         G, h = self._G, self._h
         every = int(config.LP_REFACTOR_EVERY)
         if mode == 1:
-            return simplex(G, h, self.m, E, hE, lo, up, c, basis, Binv, z, lam, self._inb, work, 1, max_iter, tols,
-                           every, nfree, info, self._rs)
+            eps = config.LP_RHS_PERTURBATION
+            if eps <= 0 or self.m == 0:
+                return simplex(G, h, self.m, E, hE, lo, up, c, basis, Binv, z, lam, self._inb, work, 1, max_iter,
+                               tols, every, nfree, info, self._rs)
+            # primal simplex on rows relaxed by small, spread amounts (no degenerate vertex, the start
+            # stays feasible), then the dual simplex on the true rows from its optimal basis
+            m = self.m
+            hp = h.copy()
+            hp[:m] += eps * (1.0 + np.abs(h[:m])) * (0.5 + np.modf(np.arange(1, m + 1) * 0.7548776662466927)[0])
+            code, it = simplex(G, hp, m, E, hE, lo, up, c, basis, Binv, z, lam, self._inb, work, 1, max_iter, tols,
+                               every, nfree, info, self._rs)
+            if code != OPTIMAL:
+                return code, it
+            if nfree and ((basis >= 2 * p) & (basis < 2 * p + nfree)).any():
+                return NUMERICAL, it
+            code, it2 = self._run(c, E, hE, lo, up, basis, Binv, z, lam, work, 0, max_iter, tols, info, config, nfree)
+            return code, it + it2
         M = np.empty((p, p))
         if not refactor(G, h, E, hE, lo, up, c, basis, Binv, z, lam, M):
             return NUMERICAL, 0
@@ -957,20 +1056,20 @@ class IncrementalLP:
             if mode == 0:
                 return NO_START, 0
             return simplex(G, h, self.m, E, hE, lo, up, c, basis, Binv, z, lam, self._inb, work, 2, max_iter, tols,
-                           every, 0, info, self._rs)
+                           every, nfree, info, self._rs)
         eps = config.LP_COST_PERTURBATION
         if eps > 0:
             delta = eps * top * (0.5 + np.modf(np.arange(1, p + 1) * 0.6180339887498949)[0])
             delta += np.maximum(-lam, 0.0)
             cp = c + _normals(basis, G[:self.m], E, p).T @ delta
             code, it = simplex(G, h, self.m, E, hE, lo, up, cp, basis, Binv, z, lam, self._inb, work, 0, max_iter,
-                               tols, every, 0, info, self._rs)
+                               tols, every, nfree, info, self._rs)
             if code != OPTIMAL:
                 return code, it
         else:
             it = 0
         code, it2 = simplex(G, h, self.m, E, hE, lo, up, c, basis, Binv, z, lam, self._inb, work, 1, max_iter, tols,
-                            every, 0, info, self._rs)
+                            every, nfree, info, self._rs)
         return code, it + it2
 
     def _solve_from(self, c, lo, up, E, hE, basis0, mode, config):

@@ -180,7 +180,15 @@ class HalfspaceLP:
         basis = np.concatenate([basis, extra]).astype(np.int64)
         if (basis == n).any():  # the start holds the (artificial) upper bound of r: no vertex here
             basis = None
-        sol = self.lp.solve(c, lo, up, E=E, hE=hE, start=basis, mode=1)
+        if basis is None:
+            sol = self.lp.solve(c, lo, up, E=E, hE=hE, mode=1)
+        else:
+            # the rows the tie-break can reach lie near the centre: start with the closest ones
+            An, bn = self.rows
+            slack = bn - An @ x1
+            k = min(slack.size, 4 * p)
+            near = np.argpartition(slack, k - 1)[:k] if k < slack.size else np.arange(slack.size)
+            sol = self.lp.solve_sifted(c, lo, up, E, hE, basis, near)
         self.last_tiebreak = sol
         if not (sol.certified and sol.status == "optimal" and sol.unique):
             return None
@@ -205,8 +213,8 @@ class HalfspaceLP:
         c = np.r_[d, 0.0]
         lo, up = np.r_[L, 0.0], np.r_[U, 0.0]
         x0 = self.interior_point(L, U)
-        sol = self.lp.solve(c, lo, up, key=key if key is not None else "support",
-                            free_point=None if x0 is None else np.r_[x0, 0.0])
+        key = key if key is not None else "support"
+        sol = self.lp.solve(c, lo, up, key=key, free_point=None if x0 is None else np.r_[x0, 0.0])
         if not sol.certified:
             return None
         if sol.status == "infeasible":

@@ -36,28 +36,28 @@ __all__ = [
 
 
 def linprog(*args, **kwargs):
-    """:func:`scipy.optimize.linprog`."""
+    """:func:`scipy.optimize.linprog`. ``args`` and ``kwargs`` are passed on."""
     from scipy.optimize import linprog as _linprog
 
     return _linprog(*args, **kwargs)
 
 
 def convex_hull(*args, **kwargs):
-    """:class:`scipy.spatial.ConvexHull`."""
+    """:class:`scipy.spatial.ConvexHull`. ``args`` and ``kwargs`` are passed on."""
     from scipy.spatial import ConvexHull
 
     return ConvexHull(*args, **kwargs)
 
 
 def halfspace_intersection(*args, **kwargs):
-    """:class:`scipy.spatial.HalfspaceIntersection`."""
+    """:class:`scipy.spatial.HalfspaceIntersection`. ``args`` and ``kwargs`` are passed on."""
     from scipy.spatial import HalfspaceIntersection
 
     return HalfspaceIntersection(*args, **kwargs)
 
 
 def solve_triangular(*args, **kwargs):
-    """:func:`scipy.linalg.solve_triangular`."""
+    """:func:`scipy.linalg.solve_triangular`. ``args`` and ``kwargs`` are passed on."""
     from scipy.linalg import solve_triangular as _solve_triangular
 
     return _solve_triangular(*args, **kwargs)
@@ -79,6 +79,8 @@ def row_norms(A):
 
 def row_normalise(A, b, lower=None, upper=None):
     r"""Unit-norm rows :math:`\hat a_i = a_i/\lVert a_i\rVert`, :math:`\hat b_i = b_i/\lVert a_i\rVert`.
+
+    ``A``, ``b``: the half-spaces ``A x <= b``; ``lower``, ``upper``: an optional box containing the set.
 
     Zero rows are left out (the caller decides what :math:`0 \le b_i` means).
     With a box ``[lower, upper]`` known to contain the set, each
@@ -156,7 +158,7 @@ class LPResult:
         self.dual_error = math.inf
 
     def quality(self, tol):
-        """Sort key: verified answers first, then by the sum of primal and dual errors."""
+        """Sort key: verified answers first (within ``tol``), then by the sum of primal and dual errors."""
         bad = self.violation > tol or self.dual_error > tol * (1.0 + abs(self.value))
         return (bad, max(self.violation, 0.0) + self.dual_error)
 
@@ -417,6 +419,8 @@ def chebyshev_lp(An, bn, bounded=False):
 def support_or_relax(d, An, bn, tol, chebyshev):
     r""":func:`support_lp`, and an answer for a set that HiGHS calls infeasible but is not empty.
 
+    ``d``: the direction; ``An``, ``bn``: unit rows; ``tol`` and ``chebyshev`` as below.
+
     When both solves of :func:`support_lp` fail or say "infeasible",
     ``chebyshev()`` (the caller's, usually cached, :func:`chebyshev_lp` and its
     emptiness rule) decides. If it returns ``None`` the set is empty and the
@@ -456,6 +460,8 @@ def support_or_relax(d, An, bn, tol, chebyshev):
 
 def tiebreak_lp(An, bn, r1, reference):
     r"""Stage 2 of the tie-broken Chebyshev centre of :math:`\{x : \hat A x \le \hat b\}` (unit rows).
+
+    ``An``, ``bn``: the unit rows and right-hand sides.
 
     Among the centres whose inscribed radius is within ``config.LP_TIE_RTOL`` of
     the optimum ``r1``, the one closest to ``reference`` in the L1 norm: variables
