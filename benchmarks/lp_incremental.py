@@ -51,7 +51,7 @@ def highs_cheb(An, bn):
     return time.perf_counter() - t, r
 
 
-def replay(est, phi, lo, hi, n_highs):
+def replay(est, phi, lo, hi):
     from setmembership.lp.halfspaces import HalfspaceLP
 
     n = phi.shape[1]
@@ -80,7 +80,7 @@ def replay(est, phi, lo, hi, n_highs):
         assert out is not None, "not certified"
         x, r, sol = out
         sizes.append(H.m)
-        radii.append((r, H.m, np.array(H.rows[0]), np.array(H.rows[1])) if False else r)
+        radii.append(r)
     return H, np.array(ours), np.array(sizes), np.array(radii)
 
 
@@ -99,8 +99,8 @@ def main(argv=None):
           f"time), {res.falsification_times.size} falsifications, {est.n_strips} stored strips, "
           f"{est.n_lp_fallbacks} HiGHS fallbacks")
     # warm-up compile, then the replay
-    replay(est, phi[:20], lo[:20], hi[:20], 0)
-    H, ours, sizes, radii = replay(est, phi, lo, hi, args.highs_resolves)
+    replay(est, phi[:20], lo[:20], hi[:20])
+    H, ours, sizes, radii = replay(est, phi, lo, hi)
     print(f"replay: {ours.size} re-solves, rows {sizes.min()}..{sizes.max()}")
     # cold HiGHS on an evenly spaced subset of the re-solves (rebuild the rows of that moment)
     pick = np.unique(np.linspace(0, ours.size - 1, min(args.highs_resolves, ours.size)).astype(int))

@@ -206,3 +206,26 @@ def test_estimator_lp_state_survives_copy_reset_and_rollback():
     lo, hi = est.interval_hull()
     np.testing.assert_allclose(lo, -5 * np.ones(n), atol=1e-8)
     np.testing.assert_allclose(hi, 5 * np.ones(n), atol=1e-8)
+
+
+def test_paper_loop_decides_like_highs(monkeypatch):
+    """The two-link paper loop (1 s) with the all-strips polytope: the incremental LP and HiGHS for every
+    LP falsify at the same samples and put the same parameters in the loop."""
+    from setmembership.control import UnfalsifiedController, physical_prior
+    from setmembership.simulate import paper_scenario, simulate
+
+    lo, up = physical_prior()
+    sc = paper_scenario(torque_data="applied", t_final=1.0)
+
+    def run():
+        est = PolytopeEstimator(Box(lo, up), on_inconsistent="status")
+        return simulate(sc, UnfalsifiedController(est)), est
+
+    res_inc, est_inc = run()
+    with monkeypatch.context() as mp:
+        mp.setattr(config, "LP_PRIMAL_RTOL", -1.0)            # nothing certified: every LP by HiGHS
+        res_h, est_h = run()
+    assert res_inc.falsification_times.size > 5
+    assert est_h.n_lp_fallbacks > est_inc.n_lp_fallbacks
+    np.testing.assert_array_equal(res_inc.falsification_times, res_h.falsification_times)
+    np.testing.assert_allclose(res_inc.theta, res_h.theta, rtol=1e-6, atol=1e-6)

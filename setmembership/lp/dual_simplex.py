@@ -1017,7 +1017,7 @@ class IncrementalLP:
         return np.zeros_like(c)
 
     def _run(self, c, E, hE, lo, up, basis, Binv, z, lam, work, mode, max_iter, tols, info, config, nfree=0):
-        """The kernel, with the dual simplex on perturbed costs and a primal cleanup on the true ones.
+        r"""The kernel, with the dual simplex on perturbed costs and a primal cleanup on the true ones.
 
         A dual feasible start gets :math:`c' = c + N_B^\top\delta` with small positive
         :math:`\delta` (``config.LP_COST_PERTURBATION`` times ``1 + max lambda``, spread
