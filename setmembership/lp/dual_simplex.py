@@ -608,11 +608,11 @@ def simplex(G, h, m, E, hE, lo, up, c, basis, Binv, z, lam, inb, work, mode, max
                 inb[basis[kk]] = 0
             basis[kk] = q
             inb[q] = 1
+            # multipliers of the new basis: lam - (lam_kk / v_kk) v, and lam_kk / v_kk at kk (O(p))
+            tl = lk / v[kk]
             for k in range(p):
-                s = 0.0
-                for i in range(p):
-                    s += Binv[i, k] * c[i]
-                lam[k] = s
+                lam[k] -= tl * v[k]
+            lam[kk] = tl
             stalled = stalled + 1 if t * sgn * lk <= 1e-13 * (1.0 + abs(_obj(c, z, p))) else 0
         since += 1
     return ITERATION_LIMIT, max_iter
