@@ -796,7 +796,7 @@ def bench_exact_loop(t_final, repeat):
     the LP, interleaved in this process; falsification counts per 0.5 s interval
     (between load switches) and the tracking error of the two runs compared.
     """
-    from setmembership import _small_lp
+    from setmembership.lp import dense as _small_lp
 
     sec = "8 paper loop, exact polytope"
     lo, up = physical_prior()

@@ -335,3 +335,17 @@ def one_bound(bound, bounds):
     if bound is not None:
         raise TypeError("update_batch() got both bound and bounds (the same argument); give one")
     return bounds
+
+
+def __getattr__(name):
+    # DriftSet and as_drift_set moved to setmembership.sets.drift (a drift bound is a set); the old names
+    # keep working, with a warning, without _validation importing the sets (which import _validation)
+    if name in ("DriftSet", "as_drift_set"):
+        import warnings
+
+        from .sets import drift
+
+        warnings.warn(f"setmembership._validation.{name} moved to setmembership.sets.{name}", DeprecationWarning,
+                      stacklevel=2)
+        return getattr(drift, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -303,7 +303,8 @@ def test_paper_loop_centres_by_the_compiled_lp_decide_like_highs(monkeypatch, hz
     """The paper's loop (1 s) with the exact polytope: the certified compiled centres, the same estimator with
     every centre by HiGHS, and the all-strips LP falsify at the same samples; the compiled solver gave
     (nearly) every centre."""
-    from setmembership import _small_lp, config
+    from setmembership import config
+    from setmembership.lp import dense as _small_lp
     from setmembership.control import UnfalsifiedController, physical_prior
     from setmembership.simulate import paper_scenario, simulate
 

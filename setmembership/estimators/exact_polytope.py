@@ -40,10 +40,10 @@ import warnings
 
 import numpy as np
 
-from .. import _small_lp
+from ..lp import dense as _small_lp
 from ..kernels import vertex as vk
 from .. import config, kernels
-from .._scipy import row_norms
+from ..lp.highs import row_norms
 from .._validation import as_float_array, as_nonnegative_scalar, as_vector
 from .parallelotope import (ParallelotopeEstimator, _check_inflation, _check_policy, _drift_arrays, _drift_option,
                             _prior_box, _RecursiveSet)
@@ -301,7 +301,7 @@ class ExactPolytopeEstimator(_RecursiveSet):
         """
         from scipy.spatial import HalfspaceIntersection, QhullError
 
-        from .._scipy import chebyshev_lp
+        from ..lp.highs import chebyshev_lp
 
         self.n_repairs += 1
         n = self._n
@@ -521,7 +521,7 @@ class ExactPolytopeEstimator(_RecursiveSet):
         complementarity) it is the answer. Otherwise stage 2 picks, among the
         points with :math:`r \ge r^* - \text{LP\_TIE\_RTOL}\,|r^*|`, the one
         closest to ``reference`` in the L1 norm. Both stages are solved by the
-        compiled dense solver of :mod:`setmembership._small_lp`, whose every
+        compiled dense solver of :mod:`setmembership.lp.dense`, whose every
         answer carries a certificate (primal and dual feasibility, duality gap)
         and a decided uniqueness; without one, HiGHS solves the same LPs
         (:attr:`n_centre_fallbacks` counts these calls).
@@ -557,7 +557,7 @@ class ExactPolytopeEstimator(_RecursiveSet):
         ``[a_i / |a_i|, 1]`` carry positive multipliers (strict complementarity);
         then no tie-break is needed and the second LP is saved.
         """
-        from .._scipy import linprog, lp_options
+        from ..lp.highs import linprog, lp_options
 
         n = self._n
         x0 = self.center
@@ -722,7 +722,7 @@ class ExactPolytopeEstimator(_RecursiveSet):
         """The vertices and facets of ``{A x <= b}`` by qhull around its Chebyshev centre (as :meth:`_repair`)."""
         from scipy.spatial import HalfspaceIntersection, QhullError
 
-        from .._scipy import chebyshev_lp
+        from ..lp.highs import chebyshev_lp
 
         n = self._n
         if n == 1:

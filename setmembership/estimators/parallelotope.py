@@ -33,7 +33,7 @@ import numpy as np
 
 from ..kernels import parallelotope as pk
 from .. import config, kernels
-from .._scipy import row_norms
+from ..lp.highs import row_norms
 from .._validation import (as_float_array, as_nonnegative_scalar, as_real_scalar, as_regressors,
                            as_vector, first_bad_row, one_bound, raise_invalid_row)
 from ..sets.drift import as_drift_set
@@ -399,14 +399,14 @@ class _RecursiveSet(DriftOption):
         :attr:`center`) unless ``small_lp`` is false or it has no certificate;
         then by HiGHS (``chebyshev_lp``, ``tiebreak_lp``).
         """
-        from .._scipy import chebyshev_lp, tiebreak_lp
+        from ..lp.highs import chebyshev_lp, tiebreak_lp
 
         n = self._n
         ref = self.center if reference is None else as_vector(reference, "reference", n)
         nr = row_norms(A)
         An, bn = A / nr[:, None], b / nr
         if small_lp:
-            from .. import _small_lp
+            from ..lp import dense as _small_lp
 
             out = _small_lp.tiebroken_centre(An, bn, self.center, ref, unique_shortcut=False)
             if out is not None:

@@ -448,7 +448,7 @@ class PolytopeEstimator(DriftOption):
         """Stage-1 Chebyshev LP over the first ``m`` strips: ``(x, r, res, An, bn)``.
 
         ``r`` is the inscribed radius at ``x`` evaluated on the normalised rows
-        (``_scipy.chebyshev_lp``: solved again with scaled variables when HiGHS
+        (``lp.highs.chebyshev_lp``: solved again with scaled variables when HiGHS
         gives a negative radius); ``res`` is the ``LPResult``.
         """
         m = self._m if m is None else m

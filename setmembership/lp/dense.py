@@ -734,7 +734,7 @@ def chebyshev(An, bn, x0):
 
 
 def tiebreak(An, bn, r1, reference, x_start):
-    r"""The tie-break of :func:`setmembership._scipy.tiebreak_lp`, solved from ``x_start``.
+    r"""The tie-break of :func:`setmembership.lp.highs.tiebreak_lp`, solved from ``x_start``.
 
     ``An``, ``bn``: the unit rows and right-hand sides; ``r1`` the stage-1 radius.
 

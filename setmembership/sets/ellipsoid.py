@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from .. import config
-from .._scipy import solve_triangular
+from ..lp.highs import solve_triangular
 from .._validation import as_spd_matrix, as_vector
 from ._common import _frozen, _as_points, _as_tol, _as_num, _as_dims, _require_2d, _array_text
 from ..kernels.ellipsoid import prior_ball_radius2

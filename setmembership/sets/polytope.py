@@ -6,7 +6,7 @@ import warnings
 import numpy as np
 
 from .. import config
-from .._scipy import chebyshev_lp, convex_hull, halfspace_intersection, row_normalise, support_or_relax
+from ..lp.highs import chebyshev_lp, convex_hull, halfspace_intersection, row_normalise, support_or_relax
 from .._validation import as_matrix, as_vector
 from ._common import _frozen, _as_points, _as_tol, _as_num, _as_dims, _require_2d, _array_text, _monotone_chain, _polygon_halfspaces, _closed_polygon_boundary, _box_bounds
 
@@ -296,7 +296,7 @@ class Polytope:
 
         HiGHS' "infeasible" is final only when :meth:`is_empty` agrees; otherwise
         (a thin, badly scaled set) the support is taken over the set relaxed by
-        about the emptiness tolerance (see ``_scipy.support_or_relax``).
+        about the emptiness tolerance (see ``lp.highs.support_or_relax``).
         """
         tol = self._empty_tol()
 
