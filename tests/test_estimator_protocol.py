@@ -90,3 +90,26 @@ def test_reset_at_recentres_every_kind():
     e = EllipsoidEstimator.from_box(LO, UP)
     reset_at(e, th, LO, UP)
     np.testing.assert_allclose(e.shape, prior_ball(LO, UP, th)[1])
+
+
+def test_every_set_estimator_takes_a_lower_upper_pair_and_the_same_batch_argument():
+    import inspect
+
+    lo, up = [-1.0, -2.0], [1.0, 2.0]
+    made = [PolytopeEstimator((lo, up)), ValidatedEstimator((lo, up)), ParallelotopeEstimator((lo, up)),
+            ExactPolytopeEstimator((lo, up)), PolytopeEstimator.from_box(lo, up), ValidatedEstimator.from_box(lo, up)]
+    for est in made:
+        got_lo, got_up = est.interval_hull()
+        assert np.allclose(got_lo, lo) and np.allclose(got_up, up), type(est).__name__
+    with pytest.raises(ValueError, match="lower"):
+        PolytopeEstimator(([1.0, 0.0], [0.0, 1.0]))  # lower above upper: the Box's own error
+    Phi = np.array([[1.0, 0.5], [0.2, -1.0]])
+    y = Phi @ np.array([0.3, 0.4])
+    for est in estimators() + made:
+        params = list(inspect.signature(est.update_batch).parameters)
+        assert params[:3] == ["Phi", "y", "bound"], (type(est).__name__, params)
+        if est.n_params == 2:
+            est.update_batch(Phi, y, 0.1)
+            est.update_batch(Phi, y, bounds=0.1)  # the earlier keyword still works
+            with pytest.raises(TypeError):
+                est.update_batch(Phi, y, 0.1, bounds=0.1)

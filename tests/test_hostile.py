@@ -252,13 +252,12 @@ def test_parallelotope_keeps_truth_exactly(p):
         assert run_parallelotope(case) == []
 
 
-# Known holes of the all-strips polytope found by this test (open): with n = 3, |phi| ~ 1e20
+# Holes of the all-strips polytope found by this test with the HiGHS-only LP path, closed since
+# its LPs are the certified incremental ones (outer support bounds from the dual): with n = 3, |phi| ~ 1e20
 # and a set 1e-11 thin, predict_interval excludes the truth by 2e-6 of its width (seed 90,
 # theta_exp -3, phi_exp 20, thin_exp 11, m 10, corner); with n = 1, theta ~ 1e40 and
 # phi ~ 1e-3, the Chebyshev LP reports "unbounded" for the bounded set (seed 0) and
 # update_batch raises RuntimeError.
-@pytest.mark.xfail(reason="all-strips polytope: predict_interval misses at |phi| ~ 1e20 on thin sets; "
-                          "HiGHS 'unbounded' on a bounded n = 1 set at theta ~ 1e40", strict=False)
 @settings(max_examples=examples(8, 200), **SETTINGS)
 @given(p=case_params)
 def test_polytope_keeps_truth(p):
@@ -267,9 +266,6 @@ def test_polytope_keeps_truth(p):
         assert run_polytope(case) == []
 
 
-@pytest.mark.xfail(reason="the polytope part's support LP (HiGHS) fails with RuntimeError at |phi| ~ 1e20 "
-                          "on sets 1e-13 thin (seed-based case: phi_exp 20, gamma_exp 6, m 9, thin_exp 13)",
-                   strict=False)
 @settings(max_examples=examples(6, 150), **SETTINGS)
 @given(p=case_params)
 def test_validated_keeps_truth(p):

@@ -10,7 +10,7 @@ estimator needs no inheritance from this library, only these members::
 
     est.n_params                          # int
     est.update(phi, y, bound)             # one row or the rows of one sample -> Status / statuses
-    est.update_batch(Phi, y, bounds)      # many rows -> statuses (int8)
+    est.update_batch(Phi, y, bound)       # many rows -> statuses (int8)
     est.reset()                           # back to the prior
     est.copy()                            # independent copy
     est.center                            # point estimate, shape (n,)
@@ -42,9 +42,11 @@ import numpy as np
 from .. import config
 from .._validation import as_vector
 from ..kernels.ellipsoid import prior_ball_radius2  # re-exported: its home before it moved to the kernels
+from ..sets.box import Box
 from ..sets.drift import as_drift_set
 
-__all__ = ["DriftOption", "Estimator", "CompiledEstimator", "prior_ball", "prior_ball_radius2", "reset_at",
+__all__ = ["DriftOption", "Estimator", "CompiledEstimator", "prior_ball", "prior_ball_radius2", "prior_from_pair",
+           "reset_at",
            "default_centre", "is_compiled"]
 
 
@@ -66,7 +68,7 @@ class Estimator(Protocol):
     -------
     update(phi, y, bound) -> Status or ndarray of int8
         One row (1-D ``phi``) or the rows of one sample (2-D ``phi``).
-    update_batch(Phi, y, bounds) -> ndarray of int8
+    update_batch(Phi, y, bound) -> ndarray of int8
         Rows in order.
     reset()
         Discard the data (back to the prior).
@@ -87,7 +89,7 @@ class Estimator(Protocol):
     def update(self, phi, y, bound):  # pragma: no cover - protocol
         ...
 
-    def update_batch(self, Phi, y, bounds):  # pragma: no cover - protocol
+    def update_batch(self, Phi, y, bound):  # pragma: no cover - protocol
         ...
 
     def reset(self):  # pragma: no cover - protocol
@@ -128,6 +130,25 @@ class CompiledEstimator(Estimator, Protocol):
 
     def kernel_state(self):  # pragma: no cover - protocol
         ...
+
+
+def prior_from_pair(prior):
+    """A prior given as a ``(lower, upper)`` pair of vectors as a :class:`~setmembership.sets.Box`.
+
+    Every set estimator accepts its prior as a ``Box`` or as such a pair;
+    anything else is returned as it is, for the estimator's own checks.
+
+    Parameters
+    ----------
+    prior : Box, set, or tuple of two array_like (n,)
+
+    Returns
+    -------
+    Box or the object given
+    """
+    if isinstance(prior, tuple) and len(prior) == 2 and all(np.ndim(v) == 1 for v in prior):
+        return Box(prior[0], prior[1])
+    return prior
 
 
 def is_compiled(est):

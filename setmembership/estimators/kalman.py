@@ -31,7 +31,7 @@ plain numpy: one sample (predict plus a 2-row update) takes on the order of
 
 import numpy as np
 
-from .._validation import as_float_array, as_positive, as_spd_matrix, as_vector
+from .._validation import as_float_array, as_positive, as_spd_matrix, as_vector, one_bound
 from ..sets.drift import as_drift_set
 from ..status import Status
 
@@ -271,15 +271,17 @@ class KalmanEstimator:
             return Status(int(st[0]))
         return self.update_batch(phi, y, bound)
 
-    def update_batch(self, Phi, y, bounds):
+    def update_batch(self, Phi, y, bound=None, *, bounds=None):
         """Process rows in order; the filter predicts before every ``rows_per_sample`` rows.
 
         Parameters
         ----------
         Phi : array_like (m, n)
         y : array_like (m,)
-        bounds : float or array_like (m,)
+        bound : float or array_like (m,)
             Noise bounds (> 0), converted to variances by ``noise_model``.
+        bounds : float or array_like (m,), optional
+            The same argument under its earlier name (keyword only; give one of the two).
 
         Returns
         -------
@@ -290,8 +292,9 @@ class KalmanEstimator:
         if n != self.n_params:
             raise ValueError(f"Phi must have {self.n_params} columns, got {n}")
         y = as_vector(y, "y", m)
-        b = as_positive(bounds, "bounds", ndim=(0, 1))
-        b = np.full(m, float(b)) if b.ndim == 0 else as_vector(b, "bounds", m)
+        name = "bound" if bounds is None else "bounds"
+        b = as_positive(one_bound(bound, bounds), name, ndim=(0, 1))
+        b = np.full(m, float(b)) if b.ndim == 0 else as_vector(b, name, m)
         var = b ** 2 / 3.0 if self.noise_model == "uniform" else b ** 2
         statuses = np.full(m, int(Status.UPDATED), dtype=np.int8)
         kf = self.filter

@@ -63,6 +63,8 @@ def _check_inflation(inflation):
 
 def _prior_box(prior, upper=None):
     """``(lower, upper)`` of a prior: a Box, anything with ``interval_hull()``, or two vectors."""
+    if upper is None and isinstance(prior, tuple) and len(prior) == 2 and all(np.ndim(v) == 1 for v in prior):
+        prior, upper = prior  # a (lower, upper) pair
     if upper is not None:
         lower = as_vector(prior, "lower")
         upper = as_vector(upper, "upper", lower.shape[0])
@@ -185,16 +187,17 @@ class _RecursiveSet(DriftOption):
                 code = self._reset_and_apply(phi, y, bound)
         return _STATUS[code]
 
-    def update_batch(self, Phi, y, bounds=None, *, bound=None, rows_per_sample=1):
+    def update_batch(self, Phi, y, bound=None, *, bounds=None, rows_per_sample=1):
         """Process a record of strips in one compiled loop.
 
         Parameters
         ----------
         Phi : array_like, shape (N, n)
         y : array_like, shape (N,)
-        bounds : float or array_like, shape (N,)
-        bound : float or array_like, shape (N,), optional
-            The same argument under the ellipsoid estimator's name (give one of the two).
+        bound : float or array_like, shape (N,)
+            The noise bounds (> 0), as in every estimator's ``update_batch``.
+        bounds : float or array_like, shape (N,), optional
+            The same argument under its earlier name (keyword only; give one of the two).
         rows_per_sample : int
             With a :attr:`drift` option: rows per sample (the drift step comes
             before each sample's first row). Default 1.

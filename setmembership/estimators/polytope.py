@@ -33,7 +33,7 @@ from .._validation import (as_float_array, as_matrix, as_nonnegative_scalar, as_
                            as_regressors, as_vector, first_bad_row, one_bound)
 from ..sets.drift import as_drift_set
 from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
-from .base import DriftOption
+from .base import DriftOption, prior_from_pair
 
 __all__ = ["PolytopeEstimator"]
 
@@ -85,7 +85,8 @@ def _prior_description(prior):
         if not (np.abs(A).sum(axis=1) > 0).all():
             raise ValueError("prior.A must not have a zero row")
         return A.copy(), b.copy(), None, None
-    raise ValueError("prior must be a Box (lower, upper) or a Polytope (A, b)")
+    raise ValueError(f"prior must be a Box, a (lower, upper) pair of vectors or a Polytope, "
+                     f"got {type(prior).__name__}")
 
 
 def _record(kind, t0, results, n_constraints, status):
@@ -182,6 +183,7 @@ class PolytopeEstimator(DriftOption):
         if not 0.0 <= inflation < 1e-3:
             raise ValueError(f"inflation must be a float in [0, 1e-3), got {inflation}")
         self.inflation = inflation
+        prior = prior_from_pair(prior)
         A0, b0, lower, upper = _prior_description(prior)
         self.on_inconsistent = on_inconsistent
         self.exact_status = bool(exact_status)

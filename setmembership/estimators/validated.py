@@ -11,7 +11,7 @@ from .._validation import as_real_scalar, one_bound
 from ..sets.drift import as_drift_set
 from ..sets import Box, Ellipsoid, Polytope
 from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
-from .base import DriftOption, prior_ball
+from .base import DriftOption, prior_ball, prior_from_pair
 from .ellipsoid import EllipsoidEstimator
 from .polytope import PolytopeEstimator
 
@@ -173,8 +173,10 @@ class ValidatedEstimator(DriftOption):
 
     def __init__(self, prior, *, method=config.DEFAULT_METHOD, on_inconsistent=config.DEFAULT_ON_INCONSISTENT,
                  tighten=True, prune_every=None, drift=None):
+        prior = prior_from_pair(prior)
         if not isinstance(prior, (Box, Polytope)):
-            raise ValueError(f"prior must be a Box or a Polytope, got {type(prior).__name__}")
+            raise ValueError(f"prior must be a Box, a (lower, upper) pair of vectors or a Polytope, "
+                             f"got {type(prior).__name__}")
         if prune_every is not None and (int(prune_every) != prune_every or prune_every < 1):
             raise ValueError(f"prune_every must be a positive integer or None, got {prune_every!r}")
         self.prior = prior
