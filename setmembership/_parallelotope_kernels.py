@@ -52,7 +52,8 @@ from . import config
 from .kernels import (INCONSISTENT, INVALID_INPUT, NO_INFORMATION, UNRESOLVED, UPDATED, _check_rows,
                       _solve_in_place)
 
-__all__ = ["workspace_size", "state_size", "par_extent", "par_update", "par_update_rows", "par_refresh",
+__all__ = ["workspace_size", "state_size", "par_extent", "par_update", "par_update_rows", "par_refresh", "par_center",
+           "packed_center",
            "par_set_box", "par_predict", "par_predict_box", "par_predict_ellipsoid", "par_update_rows_drift",
            "DRIFT_BOX", "DRIFT_ELLIPSOID", "N_COUNTS"]
 
@@ -182,6 +183,29 @@ def par_refresh(R, M, work):
     for i in range(n):
         for j in range(n):
             M[i, j] = B[i, j]
+    return True
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def par_center(R, lo, hi, out, work):
+    r"""The centre :math:`R^{-1}(l+h)/2` into ``out`` (Gaussian elimination with partial pivoting on ``R``).
+
+    The centre of :attr:`ParallelotopeEstimator.center` and of the compiled
+    control loop (the same operations, so both give the same bits). ``work``
+    needs ``n^2 + n`` entries; ``out`` is written only on success. Returns
+    False when ``R`` is singular or the centre is not finite.
+    """
+    n = R.shape[0]
+    A = work[0:n * n].reshape((n, n))
+    B = work[n * n:n * n + n].reshape((n, 1))
+    for i in range(n):
+        for j in range(n):
+            A[i, j] = R[i, j]
+        B[i, 0] = 0.5 * lo[i] + 0.5 * hi[i]
+    if not _solve_in_place(A, B, n):
+        return False
+    for i in range(n):
+        out[i] = B[i, 0]
     return True
 
 
@@ -355,6 +379,13 @@ def packed_update_rows(state, Phi, y, bounds, statuses, n, inflation, stop_on_in
     for i in range(last):
         counts[statuses[i]] += 1.0
     return stop
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def packed_center(state, n, out):
+    """:func:`par_center` on the packed state (its scratch after ``n`` entries)."""
+    R, lo, hi, M, H, aux, counts, work = _unpack(state, n)
+    return par_center(R, lo, hi, out, work[n:])
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)

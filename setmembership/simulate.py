@@ -86,13 +86,15 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
+from . import _parallelotope_kernels as pk
 from . import config, kernels
 from ._validation import as_float_array, as_matrix, as_positive, as_vector
 from .control import switching as sw
 from .control.computed_torque import ComputedTorqueController, computed_torque_into
 from .control.slotine_li import SlotineLiController, slotine_li_into
-from .control.unfalsified import UnfalsifiedController, ellipsoid_update_flops
+from .control.unfalsified import UnfalsifiedController, ellipsoid_update_flops, parallelotope_update_flops
 from .estimators.base import prior_ball_radius2
+from .estimators.parallelotope import ParallelotopeEstimator
 from .sets import Ellipsoid
 from .plants.base import OK
 from .plants.single_link import SingleLink, single_link_forward_dynamics_into, single_link_regressor_into
@@ -123,6 +125,7 @@ _MODE_ELLIPSOID = 1   # unfalsified, Fogel-Huang update inside the compiled data
 _MODE_SLOTINE_LI = 2
 _MODE_FIXED = 3       # computed torque, fixed parameter
 _MODE_ORACLE = 4      # computed torque with the true parameter of each sample (the floor)
+_MODE_PARALLELOTOPE = 5  # unfalsified, the parallelotope's update and centre inside the compiled data step
 
 # events returned by the loops
 _EV_END = 0
@@ -702,6 +705,19 @@ class _EllipsoidState(NamedTuple):
     inflation: float
 
 
+class _ParallelotopeState(NamedTuple):
+    """The in-loop parallelotope estimator (:mod:`setmembership._parallelotope_kernels`): live state, prior, drift."""
+
+    state: np.ndarray     # packed state [R | l | h | M | H | aux | counts | work] (the estimator's own array)
+    prior: np.ndarray     # packed prefix after a reset
+    inflation: float
+    drifting: bool        # a drift step (par_predict) before each sample's strips
+    kind: int             # drift set: _parallelotope_kernels.DRIFT_BOX or DRIFT_ELLIPSOID
+    delta: np.ndarray     # (p,) the box's half-widths
+    W: np.ndarray         # (p, p) the ellipsoid's shape
+    centre: np.ndarray    # (p,) scratch for the centre
+
+
 class _LoopState(NamedTuple):
     """Plant state and schedule positions shared by the loops and the Python driver (in place)."""
 
@@ -764,14 +780,36 @@ def _ellipsoid_state(est, p):
                            inflation=float(est.inflation))
 
 
+def _parallelotope_state(est, p):
+    """The in-loop view of the parallelotope ``est`` (shares its live state); ``None``: an inert placeholder."""
+    if est is None:
+        return _ParallelotopeState(state=np.zeros(pk.state_size(p)), prior=np.zeros(2 * p * p + 3 * p + 1),
+                                   inflation=0.0, drifting=False, kind=pk.DRIFT_BOX, delta=np.zeros(p),
+                                   W=np.zeros((p, p)), centre=np.zeros(p))
+    state, prior, inflation, drift = est.loop_state()
+    kind, delta, W = (pk.DRIFT_BOX, np.zeros(p), np.zeros((p, p))) if drift is None else drift
+    return _ParallelotopeState(state=state, prior=np.ascontiguousarray(prior), inflation=inflation,
+                               drifting=drift is not None, kind=int(kind),
+                               delta=np.ascontiguousarray(delta, dtype=np.float64),
+                               W=np.ascontiguousarray(W, dtype=np.float64), centre=np.zeros(p))
+
+
 def _controller_setup(controller, scenario):
     """Restart ``controller`` and describe it to the loops.
 
-    Returns ``(unf, theta, ctrl, ell, sws)``: the unfalsified controller (or
+    Returns ``(unf, theta, ctrl, ell, par, sws)``: the unfalsified controller (or
     ``None``), the parameter array in the loop (Slotine-Li: the controller's own
     :math:`\\hat\\theta`, updated in place), the :class:`_ControllerSettings`,
-    the :class:`_EllipsoidState` and the switching state (the unfalsified
-    controller's own; a private one for the other controllers).
+    the :class:`_EllipsoidState`, the :class:`_ParallelotopeState` and the
+    switching state (the unfalsified controller's own; a private one for the
+    other controllers).
+
+    In the compiled data step: an ellipsoid (a
+    :class:`~setmembership.estimators.base.CompiledEstimator` without an
+    ellipsoidal drift set) and a :class:`ParallelotopeEstimator` (by exact
+    type; any drift set; not with ``auto_reset``, whose restarts run in
+    Python), each with its own centre (``centre="auto"`` or ``"center"``).
+    Every other estimator, or another centre, runs in external mode.
     """
     plant = scenario.plant
     n, p = int(plant.n_dof), int(plant.n_params)
@@ -782,6 +820,7 @@ def _controller_setup(controller, scenario):
                     flops_noinfo=0.0, sl_lam=np.ones(n), sl_kd=np.ones(n), sl_gamma=np.ones(p))
     unf = None
     est = None
+    par_est = None
     if isinstance(controller, UnfalsifiedController):
         unf = controller
         if int(unf.n_params) != p or int(unf.n_dof) != n:
@@ -801,9 +840,14 @@ def _controller_setup(controller, scenario):
             settings["reset_k"] = np.ascontiguousarray(switch_k[(switch_k > 0) & (switch_k < N)])
         # the compiled loop's drift step is the box's (kernels.ud_predict_box); an ellipsoid
         # with an ellipsoidal drift bound runs through its own update calls instead
-        if unf.compiled and not isinstance(getattr(unf.estimator, "drift", None), Ellipsoid):
+        own_centre = unf._centre_method() == "center"
+        if unf.compiled and own_centre and not isinstance(getattr(unf.estimator, "drift", None), Ellipsoid):
             est = unf.estimator
             settings.update(mode=_MODE_ELLIPSOID, recentre=unf.ellipsoid_reset == "recentre")
+        elif type(unf.estimator) is ParallelotopeEstimator and own_centre and not unf.auto_reset:
+            par_est = unf.estimator
+            settings.update(mode=_MODE_PARALLELOTOPE, flops_updated=parallelotope_update_flops(p, True),
+                            flops_noinfo=parallelotope_update_flops(p, False))
         else:
             settings["mode"] = _MODE_EXTERNAL
         sws = unf.state
@@ -831,7 +875,8 @@ def _controller_setup(controller, scenario):
     else:
         raise ValueError("controller must be an UnfalsifiedController, SlotineLiController or "
                          f"ComputedTorqueController, got {type(controller).__name__}")
-    return unf, sws.theta, _ControllerSettings(**settings), _ellipsoid_state(est, p), sws
+    return unf, sws.theta, _ControllerSettings(**settings), _ellipsoid_state(est, p), \
+        _parallelotope_state(par_est, p), sws
 
 
 def _loop_state(scenario):
@@ -956,8 +1001,12 @@ def _restart_and_replay(k, row, ts, PHI, YD, dbar, c, ud, aux, work, drift, prio
 
 @numba.njit(cache=True)
 def _begin_sample(k, t, mode, switch_k, segment, reset_k, next_reset, recentre, clip_lo, clip_hi,
-                  ell_c, ell_ud, ell_aux, prior_c, prior_ud, theta, pending_theta, f, reset_log):
+                  ell_c, ell_ud, ell_aux, prior_c, prior_ud, par_state, par_prior, theta, pending_theta, f, reset_log):
     """Start of sample ``k``: true-parameter switch, commanded reset, due centre (both loops).
+
+    A reset puts a compiled estimator back to its prior: the ellipsoid as
+    :func:`_restart_ellipsoid`, the parallelotope to its prior box (as
+    ``ParallelotopeEstimator.reset``; its status counts are kept).
 
     Returns ``_EV_RESET`` when a reset must be done in Python (external mode;
     the reset index is not advanced), else ``_EV_END``.
@@ -970,8 +1019,12 @@ def _begin_sample(k, t, mode, switch_k, segment, reset_k, next_reset, recentre, 
         if mode == _MODE_ELLIPSOID:
             _restart_ellipsoid(ell_c, ell_ud, ell_aux, prior_c, prior_ud, recentre, theta, clip_lo, clip_hi)
             sw.reset_event(f, reset_log, t)
+        elif mode == _MODE_PARALLELOTOPE:
+            for j in range(par_prior.shape[0]):
+                par_state[j] = par_prior[j]
+            sw.reset_event(f, reset_log, t)
         next_reset[0] += 1
-    if mode == _MODE_EXTERNAL or mode == _MODE_ELLIPSOID:
+    if mode == _MODE_EXTERNAL or mode == _MODE_ELLIPSOID or mode == _MODE_PARALLELOTOPE:
         sw.begin_sample(theta, pending_theta, f, t)
     return _EV_END
 
@@ -1047,12 +1100,85 @@ def _data_step(k, ts, PHI, YD, opts, dbar, clip_lo, clip_hi, fallback, ell_c, el
     return fals, sw.NOTHING
 
 
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _par_sample(state, p, phi, y, dbar, inflation, drifting, kind, delta, W, status_row):
+    """One sample's strips on the packed parallelotope ``state``: the drift step (if ``drifting``), then each row.
+
+    The kernels' views of the packed state are made here, in a function
+    without reference counting like the kernels themselves (views returned
+    to a reference-counted caller would be released there). Writes
+    ``status_row``; returns the numbers of rows that updated the set, gave
+    no information (or were unresolved), and were inconsistent.
+    """
+    R, lo, hi, M, H, aux, counts, work = pk._unpack(state, p)
+    if drifting:
+        pk.par_predict(R, lo, hi, M, H, kind, delta, W, work)
+    n_upd = 0
+    n_noinfo = 0
+    n_incons = 0
+    for i in range(phi.shape[0]):
+        st = pk.par_update(R, lo, hi, M, H, aux, phi[i], y[i], dbar[i], inflation, work)
+        status_row[i] = st
+        if st == kernels.UPDATED:
+            n_upd += 1
+        elif st == kernels.INCONSISTENT:
+            n_incons += 1
+        else:
+            n_noinfo += 1
+    return n_upd, n_noinfo, n_incons
+
+
 @numba.njit(cache=True)
-def _begin_sample_py(k, sc, ctrl, ell, sws, ls):
+def _par_data_step(k, ts, PHI, YD, opts, dbar, clip_lo, clip_hi, fallback, par_state, par_infl, par_drifting,
+                   par_kind, par_delta, par_W, par_centre, theta, pending_theta, f, fals_log, incons_log, centre_log,
+                   status_row, flops_rec):
+    """:func:`_data_step` for the parallelotope (:mod:`setmembership._parallelotope_kernels`), both loops.
+
+    The falsification test; unless frozen, the drift step
+    (:func:`~setmembership._parallelotope_kernels.par_predict`, with a drift
+    set) and one :func:`~setmembership._parallelotope_kernels.par_update` per
+    strip, in the order ``ParallelotopeEstimator.update_batch`` applies them;
+    the switching decision; the centre
+    (:func:`~setmembership._parallelotope_kernels.par_center`, the estimator's
+    ``center``) when one is wanted. Not inlined (the kernels dominate). Returns
+    as :func:`_data_step`.
+    """
+    _m, fals_tol, always_switch, delay_k, _a, _r, flops_updated, flops_noinfo, _me, _ti, _ie, _rk = opts
+    t = k * ts
+    phi = PHI[k]
+    y = YD[k]
+    p = par_centre.shape[0]
+    fals = sw.sample_falsified(theta, f, phi, y, dbar, fals_tol)
+    fl = 0.0
+    empty_now = False
+    if not f.frozen:
+        n_upd, n_noinfo, n_incons = _par_sample(par_state, p, phi, y, dbar, par_infl, par_drifting, par_kind,
+                                                par_delta, par_W, status_row)
+        fl = n_upd * flops_updated + (n_noinfo + n_incons) * flops_noinfo
+        if n_incons > 0:
+            empty_now = True
+            sw.log_inconsistent(f, incons_log, t)
+    flops_rec[k] = fl
+    f.flops += fl
+    act = sw.after_data(pending_theta, f, fals_log, t, fals, empty_now, always_switch, False, fallback)
+    if act == sw.NEED_CENTRE:
+        nf = f.n_fals
+        flops = fals_log[nf - 1, 1] if fals else math.nan
+        if not pk.packed_center(par_state, p, par_centre):
+            for j in range(p):
+                par_centre[j] = math.nan
+        sw.accept_centre(pending_theta, f, centre_log, t, par_centre, clip_lo, clip_hi, (k + delay_k) * ts, flops,
+                         math.nan, -1.0, math.nan)
+    return fals, sw.NOTHING
+
+
+@numba.njit(cache=True)
+def _begin_sample_py(k, sc, ctrl, ell, par, sws, ls):
     """:func:`_begin_sample` on the bundles (for the loop with Python around the dynamics)."""
     return _begin_sample(k, k * sc.ts, ctrl.mode, sc.switch_k, ls.segment, ctrl.reset_k, ls.next_reset,
                          ctrl.recentre, ctrl.clip_lo, ctrl.clip_hi, ell.c, ell.ud, ell.aux, ell.prior_c,
-                         ell.prior_ud, sws.theta, sws.pending_theta, sws.flags[0], sws.reset_log)
+                         ell.prior_ud, par.state, par.prior, sws.theta, sws.pending_theta, sws.flags[0],
+                         sws.reset_log)
 
 
 @numba.njit(cache=True, inline="always")
@@ -1063,8 +1189,13 @@ def _step_options(ctrl, ell):
 
 
 @numba.njit(cache=True)
-def _data_step_py(k, PHI, YD, sc, ctrl, ell, sws, status_row, flops_rec):
-    """:func:`_data_step` on the bundles (for the loop with Python around the dynamics)."""
+def _data_step_py(k, PHI, YD, sc, ctrl, ell, par, sws, status_row, flops_rec):
+    """:func:`_data_step` (:func:`_par_data_step`) on the bundles (for the loop with Python around the dynamics)."""
+    if ctrl.mode == _MODE_PARALLELOTOPE:
+        return _par_data_step(k, sc.ts, PHI, YD, _step_options(ctrl, ell), ctrl.dbar, ctrl.clip_lo, ctrl.clip_hi,
+                              ctrl.fallback_theta, par.state, par.inflation, par.drifting, par.kind, par.delta,
+                              par.W, par.centre, sws.theta, sws.pending_theta, sws.flags[0], sws.fals_log,
+                              sws.incons_log, sws.centre_log, status_row, flops_rec)
     return _data_step(k, sc.ts, PHI, YD, _step_options(ctrl, ell), ctrl.dbar, ctrl.clip_lo, ctrl.clip_hi,
                       ctrl.fallback_theta, ell.c, ell.ud, ell.aux, ell.work, ell.drift, ell.prior_c, ell.prior_ud,
                       sws.theta,
@@ -1173,7 +1304,7 @@ def _rk4_interval(plant, dof, theta_true, tau, x, uk, t0, ts, n_sub, dist_amp, d
 
 
 @numba.njit(cache=True)
-def _run_kernel(k, sc, ctrl, ell, sws, ls, rec):
+def _run_kernel(k, sc, ctrl, ell, par, sws, ls, rec):
     """Advance the compiled closed loop from sample k until an event needs Python.
 
     Parameters
@@ -1184,6 +1315,8 @@ def _run_kernel(k, sc, ctrl, ell, sws, ls, rec):
     ctrl : _ControllerSettings
     ell : _EllipsoidState
         Updated in place (ellipsoid mode only).
+    par : _ParallelotopeState
+        Updated in place (parallelotope mode only).
     sws : SwitchState
         The switching rule's state (the controller's own), updated in place.
     ls : _LoopState
@@ -1210,12 +1343,15 @@ def _run_kernel(k, sc, ctrl, ell, sws, ls, rec):
     ell_c, ell_ud, ell_aux, ell_work, prior_c, prior_ud = ell.c, ell.ud, ell.aux, ell.work, ell.prior_c, \
         ell.prior_ud
     ell_drift = ell.drift
+    par_state, par_prior, par_infl, par_drifting = par.state, par.prior, par.inflation, par.drifting
+    par_kind, par_delta, par_W, par_centre = par.kind, par.delta, par.W, par.centre
     theta, pending_theta, f = sws.theta, sws.pending_theta, sws.flags[0]
     fals_log, incons_log, reset_log, centre_log = sws.fals_log, sws.incons_log, sws.reset_log, sws.centre_log
     next_reset = ls.next_reset
     opts = _step_options(ctrl, ell)
     n_switch, n_reset = switch_k.shape[0], reset_k.shape[0]
     unfalsified = mode == _MODE_EXTERNAL or mode == _MODE_ELLIPSOID
+    parallelotope = mode == _MODE_PARALLELOTOPE
     x = ls.x
     # every record bound to a local once per call (a field access in the loop costs reference counting)
     T, Q, QD, QDD, QDES = rec.t, rec.q, rec.qd, rec.qdd, rec.q_des
@@ -1254,8 +1390,8 @@ def _run_kernel(k, sc, ctrl, ell, sws, ls, rec):
                                                                      reset_k[next_reset[0]] <= k) \
                 or f.pending:
             if _begin_sample(k, t, mode, switch_k, segment, reset_k, next_reset, recentre, clip_lo, clip_hi,
-                             ell_c, ell_ud, ell_aux, prior_c, prior_ud, theta, pending_theta, f,
-                             reset_log) == _EV_RESET:
+                             ell_c, ell_ud, ell_aux, prior_c, prior_ud, par_state, par_prior, theta,
+                             pending_theta, f, reset_log) == _EV_RESET:
                 return k, _EV_RESET
         th_true = thetas_true[segment[0]]
         if mode == _MODE_ORACLE:
@@ -1316,6 +1452,11 @@ def _run_kernel(k, sc, ctrl, ell, sws, ls, rec):
                                    ell_work, ell_drift, prior_c, prior_ud, theta, pending_theta, f, fals_log,
                                    incons_log, centre_log, ST[k], FLOPS)
             FALS[k] = fals
+        elif parallelotope:
+            fals, act = _par_data_step(k, ts, PHI, YD, opts, dbar, clip_lo, clip_hi, fallback, par_state, par_infl,
+                                       par_drifting, par_kind, par_delta, par_W, par_centre, theta, pending_theta,
+                                       f, fals_log, incons_log, centre_log, ST[k], FLOPS)
+            FALS[k] = fals
         if mode == _MODE_SLOTINE_LI:
             for j in range(p):
                 theta[j] += ts * thdot[j]
@@ -1351,7 +1492,7 @@ def _dynamics_function(plant, theta):
     return lambda q, qd, tau: plant.forward_dynamics(theta, q, qd, tau)
 
 
-def _run_python(k, sc, ctrl, ell, sws, ls, rec, plant, dyn_cache):
+def _run_python(k, sc, ctrl, ell, par, sws, ls, rec, plant, dyn_cache):
     """:func:`_run_kernel` with Python around the plant's dynamics; the same events.
 
     The per-sample estimator and switching work is the compiled
@@ -1375,7 +1516,7 @@ def _run_python(k, sc, ctrl, ell, sws, ls, rec, plant, dyn_cache):
 
     while k < n_samples:
         t = k * ts
-        if _begin_sample_py(k, sc, ctrl, ell, sws, ls) == _EV_RESET:
+        if _begin_sample_py(k, sc, ctrl, ell, par, sws, ls) == _EV_RESET:
             return k, _EV_RESET
         seg = int(ls.segment[0])
         th_true = sc.thetas_true[seg]
@@ -1416,7 +1557,7 @@ def _run_python(k, sc, ctrl, ell, sws, ls, rec, plant, dyn_cache):
         rec.q[k], rec.qd[k], rec.qdd[k], rec.q_des[k] = q, qd, qdd, qdes
         rec.u_commanded[k], rec.u_applied[k], rec.disturbance[k], rec.torque_data[k] = u, ua, tj - ua, y
         rec.theta[k], rec.theta_true[k] = theta, th_true
-        fals, act = _data_step_py(k, rec.phi, rec.torque_data, sc, ctrl, ell, sws, rec.status[k], rec.flops)
+        fals, act = _data_step_py(k, rec.phi, rec.torque_data, sc, ctrl, ell, par, sws, rec.status[k], rec.flops)
         rec.falsified[k] = fals
         if slotine:
             theta += ts * thdot
@@ -1475,7 +1616,7 @@ def simulate(scenario, controller, progress=None):
     ts = scenario.sample_time
     n, p = scenario.n_dof, int(plant.n_params)
     sc = _scenario_constants(scenario)
-    unf, _, ctrl, ell, sws = _controller_setup(controller, scenario)
+    unf, _, ctrl, ell, par, sws = _controller_setup(controller, scenario)
     ls = _loop_state(scenario)
     rec = _record_buffers(N, n, p)
     mode = ctrl.mode
@@ -1484,8 +1625,8 @@ def simulate(scenario, controller, progress=None):
     else:
         dyn_cache = {}
 
-        def run(k, sc, ctrl, ell, sws, ls, rec):
-            return _run_python(k, sc, ctrl, ell, sws, ls, rec, plant, dyn_cache)
+        def run(k, sc, ctrl, ell, par, sws, ls, rec):
+            return _run_python(k, sc, ctrl, ell, par, sws, ls, rec, plant, dyn_cache)
 
     k = 0
     fed = 0  # external mode: samples before this index have been fed to the estimator
@@ -1493,7 +1634,7 @@ def simulate(scenario, controller, progress=None):
     while True:
         if unf is not None:
             sws = unf.state  # the controller's Python side may have grown its logs
-        k, event = run(k, sc, ctrl, ell, sws, ls, rec)
+        k, event = run(k, sc, ctrl, ell, par, sws, ls, rec)
         if progress is not None:
             progress(int(k), N)
         if event == _EV_FALSIFIED:
@@ -1550,7 +1691,7 @@ def simulate(scenario, controller, progress=None):
             st = unf.feed(rec.phi[fed:n_rec].reshape(-1, p), rec.torque_data[fed:n_rec].reshape(-1),
                           np.repeat(T[fed:n_rec], n))
             ST[fed:n_rec] = st.reshape(-1, n)
-        if mode == _MODE_ELLIPSOID:
+        if mode == _MODE_ELLIPSOID or mode == _MODE_PARALLELOTOPE:
             # the compiled loop called the kernels directly: the estimator's counters get its statuses
             live = getattr(unf.estimator, "kernel_counts", None)
             if live is not None:

@@ -5,6 +5,7 @@ import pytest
 
 from setmembership.control import ComputedTorqueController, UnfalsifiedController, physical_prior
 from setmembership.estimators.ellipsoid import EllipsoidEstimator
+from setmembership.estimators.parallelotope import ParallelotopeEstimator
 from setmembership.plants.two_link import TwoLinkArm
 from setmembership.simulate import (Scenario, SimulationError, actuator_tau, paper_scenario,
                                     simulate)
@@ -317,3 +318,42 @@ def test_ellipsoidal_drift_bound_in_the_closed_loop():
     assert est.counts[Status.UPDATED] > 0
     # the truth at the end is inside the tracked set
     assert est.contains(sc.thetas[-1])
+
+
+class _PythonPathParallelotope(ParallelotopeEstimator):
+    """A subclass is not compiled into the loop: the controller's Python path (external mode)."""
+
+
+def _narrow_two_link_prior(sc, margin=5.0):
+    # the paper's prior box centre (about (50, 50, 0, 0)) is no arm: a parallelotope's first centre
+    # there blows the loop up within 2 ms, so a box of +-margin around the scenario's parameters
+    lo = np.maximum(sc.thetas.min(axis=0) - margin, [0.2, 0.1, -np.inf, -np.inf])
+    return lo, sc.thetas.max(axis=0) + margin
+
+
+@pytest.mark.parametrize("drift", [None, 1e-4])
+def test_parallelotope_in_the_compiled_loop_matches_its_python_path_bit_for_bit(drift):
+    """The parallelotope's update and centre inside the compiled loop give exactly the run of the
+    controller's Python path (strips fed by update_batch at each falsification, est.center)."""
+    from setmembership.simulate import _MODE_EXTERNAL, _MODE_PARALLELOTOPE, _controller_setup
+
+    sc = paper_scenario(t_final=1.5)
+    lo, up = _narrow_two_link_prior(sc)
+    runs, ests = [], []
+    for cls, mode in ((ParallelotopeEstimator, _MODE_PARALLELOTOPE), (_PythonPathParallelotope, _MODE_EXTERNAL)):
+        est = cls.from_box(lo, up, on_inconsistent="status", drift=drift)
+        ctl = UnfalsifiedController(est, prior_box=(lo, up))
+        assert _controller_setup(ctl, sc)[2].mode == mode
+        runs.append(simulate(sc, ctl))
+        ests.append(est)
+    a, b = runs
+    assert a.stable and b.stable and a.falsification_times.size > 5
+    for key in ("theta", "q", "qd", "u_commanded", "torque_data", "falsification_times", "reset_times"):
+        np.testing.assert_array_equal(getattr(a, key), getattr(b, key), err_msg=key)
+    # the compiled loop counted its statuses into the estimator; the centres are the estimator's own
+    assert sum(ests[0].counts.values()) == int((a.status >= 0).sum())
+    assert np.isfinite(a.estimator_flops).all() and np.isnan(b.estimator_flops).all()
+    # the centre kernel against numpy's solve of R c = (l + h) / 2
+    est = ests[0]
+    lo_, hi_ = est.bounds
+    np.testing.assert_allclose(est.center, np.linalg.solve(est.rows, 0.5 * lo_ + 0.5 * hi_), rtol=1e-10, atol=1e-12)

@@ -68,7 +68,7 @@ from . import switching as sw
 from .computed_torque import computed_torque
 
 __all__ = ["UnfalsifiedController", "physical_prior", "CENTRE_METHODS", "SWITCHING_RULES",
-           "ellipsoid_update_flops", "ELLIPSOID_RESETS"]
+           "ellipsoid_update_flops", "parallelotope_update_flops", "ELLIPSOID_RESETS"]
 
 #: Accepted values of ``centre``: ``"auto"`` picks by estimator type (see module doc).
 CENTRE_METHODS = ("auto", "chebyshev", "minimax", "center")
@@ -115,6 +115,34 @@ def ellipsoid_update_flops(n, updated=True):
     if not updated:
         return float(base)
     return float(base + 2 * n * n + 10 * n + 35)
+
+
+def parallelotope_update_flops(n, updated=True):
+    """Estimated floating-point operations of one parallelotope strip update.
+
+    Counted from :func:`setmembership._parallelotope_kernels.par_update`: the
+    certified extent (:math:`a = M^T\\varphi`, ``2 n^2``; the residual
+    :math:`\\varphi - R^T a` with its rounding bound, ``4 n^2``; the range,
+    ``12 n``) and the decisions, about ``6 n^2 + 15 n + 20``. A strip that
+    cuts adds the overflow check and the Sherman-Morrison update of ``M``
+    (``4 n^2``), the bound ``H`` (``6 n^2``) and the refresh of ``M`` every
+    ``n`` updates (about ``3 n^2`` per update): ``13 n^2 + 10 n + 20``.
+
+    Parameters
+    ----------
+    n : int
+        Number of parameters.
+    updated : bool
+        Whether the strip changed the parallelotope.
+
+    Returns
+    -------
+    float
+    """
+    base = 6 * n * n + 15 * n + 20
+    if not updated:
+        return float(base)
+    return float(base + 13 * n * n + 10 * n + 20)
 
 
 def physical_prior(bound=config.PRIOR_BOUND, min_inertia=config.PRIOR_MIN_INERTIA):

@@ -584,9 +584,37 @@ class ParallelotopeEstimator(_RecursiveSet):
 
     @property
     def center(self):
-        r"""The parallelotope's centre :math:`R^{-1}(l+h)/2` (a new array)."""
+        r"""The parallelotope's centre :math:`R^{-1}(l+h)/2` (a new array).
+
+        Solved by the compiled kernel the closed loop of
+        :func:`setmembership.simulate.simulate` uses (the same bits either way).
+        """
+        out = np.empty(self._n)
+        if pk.packed_center(self._state, self._n, out):
+            return out
         R, lo, hi = self._views()[:3]
         return np.linalg.solve(R, 0.5 * lo + 0.5 * hi)
+
+    def kernel_counts(self):
+        """The live status counters (a view; a compiled loop that calls the kernels adds its statuses)."""
+        return self._counts_array()
+
+    def loop_state(self):
+        """What a compiled loop needs to run this estimator's kernels in place.
+
+        Returns
+        -------
+        state : ndarray
+            The live packed state ``[R | l | h | M | H | aux | counts | work]``
+            (:mod:`setmembership._parallelotope_kernels`).
+        prior : ndarray
+            The packed prior (a copy of the first ``2 n^2 + 3 n + 1`` entries after :meth:`reset`).
+        inflation : float
+        drift : tuple or None
+            ``(kind, delta, W)`` of the drift option for ``par_predict``, or None.
+        """
+        drift = None if self._drift is None else _drift_arrays(self._drift, self._n)
+        return self._state, self._prior.copy(), float(self._inflation), drift
 
     @property
     def generators(self):
