@@ -4,7 +4,9 @@
   the ellipsoid-vs-polytope projections and the slowly varying payload), from
   the runs of :func:`setmembership.paper.reproduce`;
 * :func:`compare_figure` -- the ellipsoid-vs-polytope comparison of
-  :func:`setmembership.compare.compare`.
+  :func:`setmembership.compare.compare`;
+* :func:`robot_figures` -- the robot experiment of :func:`setmembership.robot.run_robot`
+  (nominal run's time series, falsifications per interval, box plots over the runs).
 
 Every function takes plain data (simulation results, dicts of arrays) and writes
 PNG files; nothing here computes an estimate.
@@ -16,7 +18,7 @@ import os
 import numpy as np
 
 __all__ = ["paper_figures", "fig4_tracking", "fig5_parameters", "fig6_falsifications",
-           "sets_projections", "payload_figure", "compare_figure"]
+           "sets_projections", "payload_figure", "compare_figure", "robot_figures"]
 
 _COLOURS = {"ideal": "tab:blue", "20 Hz": "tab:orange", "5 Hz": "tab:green"}
 _PARAM_NAMES = [r"$\theta_1$ (kg m$^2$)", r"$\theta_2$ (kg m$^2$)", r"$\theta_3$ (kg m$^2$)",
@@ -496,3 +498,113 @@ def compare_figure(summary, path):
     else:
         fig.tight_layout()
     return _save(fig, path)
+
+
+def _robot_series_figure(series, title, path):
+    """Tracking error norm and relative parameter error of the nominal runs (one curve per controller)."""
+    plt = _plt()
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for name, sr in series.items():
+        t = np.asarray(sr["t"])
+        axes[0].plot(t, np.maximum(np.asarray(sr["error_norm_mrad"]), 1e-6), label=name, lw=0.8)
+        if name != "true-parameter":
+            axes[1].plot(t, sr["theta_rel_error"], label=name, lw=0.8)
+    axes[0].set_ylabel("tracking error |q_d - q|,\nnorm over the joints (mrad)")
+    axes[0].set_yscale("log")
+    axes[1].set_ylabel("relative parameter error\n|theta - theta_true| / |theta_true|")
+    axes[1].set_yscale("log")
+    axes[1].set_xlabel("t (s)")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="lower right", ncol=3, fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _robot_falsifications_figure(summary, interval, title, path):
+    """Median falsifications per interval over the runs, one bar group per interval."""
+    from matplotlib.ticker import MaxNLocator
+
+    plt = _plt()
+    names = [c for c, d in summary.items() if c != "true-parameter" and d.get("falsifications_per_interval_median")]
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    width = 0.8 / max(len(names), 1)
+    for i, c in enumerate(names):
+        f = summary[c]["falsifications_per_interval_median"]
+        ax.bar(np.arange(1, len(f) + 1) + (i - (len(names) - 1) / 2) * width, f, width, label=c)
+    ax.set_xlabel(f"interval ({interval:g} s each)")
+    ax.set_ylabel("falsifications in the interval\n(median over the runs)")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    if names:
+        ax.legend(fontsize=7)
+    ax.grid(alpha=0.3, axis="y")
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _robot_boxplots(metrics, path):
+    """Box plots over the runs: RMS and max error after the first interval, per controller and experiment."""
+    plt = _plt()
+    profiles = [p for p in ("switch", "ramp") if metrics.get(p)]
+    fig, axes = plt.subplots(len(profiles), 2, figsize=(10, 3.6 * len(profiles)), squeeze=False)
+    labels = {"switch": "load switching", "ramp": "slowly varying payload"}
+    for row, prof in enumerate(profiles):
+        runs = metrics[prof]["runs"]
+        names = list(dict.fromkeys(r["controller"] for r in runs))
+        for col, (key, what) in enumerate((("rms_after_mrad", "RMS error"), ("max_after_mrad", "max error"))):
+            ax = axes[row, col]
+            data = [[r[key] for r in runs if r["controller"] == c and r[key] is not None] or [np.nan] for c in names]
+            ax.boxplot(data, whis=(0, 100))
+            ax.set_xticks(np.arange(1, len(names) + 1))
+            ax.set_xticklabels(names, rotation=25, ha="right", fontsize=7)
+            ax.set_yscale("log")
+            ax.set_ylabel(f"{what} after the first interval,\nworst joint (mrad)", fontsize=8)
+            if key == "max_after_mrad":
+                ax.axhline(metrics["tracking_max_error_mrad"], color="grey", ls="--", lw=0.8)
+            ax.set_title(f"{labels[prof]}: {what}, {metrics['trials']} runs each", fontsize=9)
+            ax.grid(alpha=0.3, axis="y")
+    fig.suptitle(f"{metrics['robot']}: spread over the perturbed runs (whiskers: min and max; dashed: the "
+                 "tracking threshold)", fontsize=9)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def robot_figures(metrics, out):
+    """The figures of :func:`setmembership.robot.run_robot`, written into ``out``.
+
+    ``robot_tracking.png`` (the nominal run of each controller: tracking error
+    norm and relative parameter error), ``robot_falsifications.png`` (median
+    falsifications per interval), ``robot_boxplots.png`` (RMS and max error
+    after the first interval over all runs) and, with the slowly varying
+    payload, ``robot_payload.png``.
+
+    Parameters
+    ----------
+    metrics : dict
+        As returned by :func:`~setmembership.robot.run_robot`.
+    out : str
+        Directory.
+
+    Returns
+    -------
+    list of str
+        The files written.
+    """
+    robot = metrics["robot"]
+    files = []
+    sw = metrics.get("switch")
+    if sw:
+        files.append(_robot_series_figure(sw["series"], f"{robot}, nominal run: {sw['scenario']}",
+                                          os.path.join(out, "robot_tracking.png")))
+        files.append(_robot_falsifications_figure(
+            sw["summary"], sw["interval"], f"{robot}: falsifications per interval ({sw['scenario']})",
+            os.path.join(out, "robot_falsifications.png")))
+    files.append(_robot_boxplots(metrics, os.path.join(out, "robot_boxplots.png")))
+    pay = metrics.get("ramp")
+    if pay:
+        files.append(_robot_series_figure(pay["series"], f"{robot}, nominal run: {pay['scenario']}",
+                                          os.path.join(out, "robot_payload.png")))
+    return files

@@ -210,7 +210,9 @@ class Scenario:
     trajectory_frequency : float
         :math:`f` (Hz).
     disturbance_amplitude, disturbance_frequency : array_like (n_dof,)
-        :math:`d_i = A_i \\sin(2\\pi f_i t)`.
+        :math:`d_i = A_i \\sin(2\\pi f_i t + \\phi_i)`.
+    disturbance_phase : array_like (n_dof,)
+        :math:`\\phi_i` (rad), default 0 (e.g. perturbed trials of the same experiment).
     switch_times : array_like (S,)
         Times of the load switches (s, increasing, rounded to samples).
     thetas : array_like (S + 1, n_params), optional
@@ -254,6 +256,7 @@ class Scenario:
     plant: object = None
     payloads: object = None
     trajectory_offset: np.ndarray = None
+    disturbance_phase: np.ndarray = None
 
     def __post_init__(self):
         if self.plant is None:
@@ -285,6 +288,7 @@ class Scenario:
                                             [1.0, 2.0] if paper else 0.0)
         self.disturbance_frequency = _sized(self.disturbance_frequency, "disturbance_frequency", n,
                                             [10.0, 6.5] if paper else 10.0)
+        self.disturbance_phase = _sized(self.disturbance_phase, "disturbance_phase", n, 0.0)
         self.switch_times = as_vector(np.atleast_1d(np.asarray(self.switch_times, dtype=float)),
                                       "switch_times").copy()
         if self.switch_times.size and (np.diff(self.switch_times) <= 0).any():
@@ -348,7 +352,8 @@ class Scenario:
     def disturbance(self, t):
         """Disturbance ``d(t)``, shape (..., n_dof)."""
         t = np.asarray(t, dtype=float)[..., None]
-        return self.disturbance_amplitude * np.sin(2.0 * math.pi * self.disturbance_frequency * t)
+        return self.disturbance_amplitude * np.sin(2.0 * math.pi * self.disturbance_frequency * t
+                                                   + self.disturbance_phase)
 
     def theta_true(self, t):
         """True parameter at time(s) ``t``, shape (..., n_params)."""
@@ -660,6 +665,7 @@ class _ScenarioConstants(NamedTuple):
     traj_w: float             # desired trajectory angular frequency (rad/s)
     dist_amp: np.ndarray      # (n,) disturbance amplitudes
     dist_w: np.ndarray        # (n,) disturbance angular frequencies (rad/s)
+    dist_ph: np.ndarray       # (n,) disturbance phases (rad)
     switch_k: np.ndarray      # (S,) int64 samples of the load switches
     thetas_true: np.ndarray   # (S + 1, p) true parameter per segment
     max_state: float          # blow-up threshold on |q|, |qd|, |u_a|
@@ -754,7 +760,8 @@ def _scenario_constants(scenario):
         ts=scenario.sample_time, n_sub=scenario.substeps, tau=scenario.actuator_tau,
         traj_amp=scenario.trajectory_amplitude, traj_off=scenario.trajectory_offset,
         traj_w=2.0 * math.pi * scenario.trajectory_frequency, dist_amp=scenario.disturbance_amplitude,
-        dist_w=2.0 * math.pi * scenario.disturbance_frequency, switch_k=scenario.switch_samples(),
+        dist_w=2.0 * math.pi * scenario.disturbance_frequency, dist_ph=scenario.disturbance_phase,
+        switch_k=scenario.switch_samples(),
         thetas_true=np.ascontiguousarray(scenario.thetas),
         max_state=config.SIM_MAX_STATE, max_torque=config.SIM_MAX_TORQUE)
 
@@ -1248,14 +1255,14 @@ def _plant_computed_torque(plant, theta, q, qd, qdes, qddes, qdddes, lam, work, 
 
 
 @numba.njit(cache=True)
-def _derivative(plant, dof, theta_true, tau, xs, uk, t, dist_amp, dist_w, vq, vqd, vtau, vqdd, dx):
+def _derivative(plant, dof, theta_true, tau, xs, uk, t, dist_amp, dist_w, dist_ph, vq, vqd, vtau, vqdd, dx):
     """State derivative of [q, qd, u_a] at time t with held command uk. Returns a plant status."""
     n = len(dof)
     for i in range(n):
         vq[i] = xs[i]
         vqd[i] = xs[n + i]
     for i in range(n):
-        vtau[i] = xs[2 * n + i] + dist_amp[i] * math.sin(dist_w[i] * t)
+        vtau[i] = xs[2 * n + i] + dist_amp[i] * math.sin(dist_w[i] * t + dist_ph[i])
     st = _plant_forward(plant, theta_true, vq, vqd, vtau, vqdd)
     for i in range(n):
         dx[i] = xs[n + i]
@@ -1269,7 +1276,8 @@ def _derivative(plant, dof, theta_true, tau, xs, uk, t, dist_amp, dist_w, vq, vq
 
 
 @numba.njit(cache=True)
-def _rk4_interval(plant, dof, theta_true, tau, x, uk, t0, ts, n_sub, dist_amp, dist_w, rk, vq, vqd, vtau, vqdd):
+def _rk4_interval(plant, dof, theta_true, tau, x, uk, t0, ts, n_sub, dist_amp, dist_w, dist_ph, rk, vq, vqd, vtau,
+                  vqdd):
     """Integrate x over [t0, t0 + ts] with n_sub RK4 steps. Returns a plant status."""
     h = ts / n_sub
     k1 = rk[0]
@@ -1280,22 +1288,22 @@ def _rk4_interval(plant, dof, theta_true, tau, x, uk, t0, ts, n_sub, dist_amp, d
     m = 3 * len(dof)
     for s in range(n_sub):
         t = t0 + s * h
-        st = _derivative(plant, dof, theta_true, tau, x, uk, t, dist_amp, dist_w, vq, vqd, vtau, vqdd, k1)
+        st = _derivative(plant, dof, theta_true, tau, x, uk, t, dist_amp, dist_w, dist_ph, vq, vqd, vtau, vqdd, k1)
         if st != OK:
             return st
         for j in range(m):
             xs[j] = x[j] + 0.5 * h * k1[j]
-        st = _derivative(plant, dof, theta_true, tau, xs, uk, t + 0.5 * h, dist_amp, dist_w, vq, vqd, vtau, vqdd, k2)
+        st = _derivative(plant, dof, theta_true, tau, xs, uk, t + 0.5 * h, dist_amp, dist_w, dist_ph, vq, vqd, vtau, vqdd, k2)
         if st != OK:
             return st
         for j in range(m):
             xs[j] = x[j] + 0.5 * h * k2[j]
-        st = _derivative(plant, dof, theta_true, tau, xs, uk, t + 0.5 * h, dist_amp, dist_w, vq, vqd, vtau, vqdd, k3)
+        st = _derivative(plant, dof, theta_true, tau, xs, uk, t + 0.5 * h, dist_amp, dist_w, dist_ph, vq, vqd, vtau, vqdd, k3)
         if st != OK:
             return st
         for j in range(m):
             xs[j] = x[j] + h * k3[j]
-        st = _derivative(plant, dof, theta_true, tau, xs, uk, t + h, dist_amp, dist_w, vq, vqd, vtau, vqdd, k4)
+        st = _derivative(plant, dof, theta_true, tau, xs, uk, t + h, dist_amp, dist_w, dist_ph, vq, vqd, vtau, vqdd, k4)
         if st != OK:
             return st
         for j in range(m):
@@ -1335,6 +1343,7 @@ def _run_kernel(k, sc, ctrl, ell, par, sws, ls, rec):
     max_state, max_torque = sc.max_state, sc.max_torque
     tau, traj_amp, traj_off, traj_w, dist_amp, dist_w = sc.tau, sc.traj_amp, sc.traj_off, sc.traj_w, \
         sc.dist_amp, sc.dist_w
+    dist_ph = sc.dist_ph
     thetas_true, switch_k = sc.thetas_true, sc.switch_k
     mode, torque_code, lam = ctrl.mode, ctrl.torque_code, ctrl.lam
     sl_lam, sl_kd, sl_gamma = ctrl.sl_lam, ctrl.sl_kd, ctrl.sl_gamma
@@ -1420,7 +1429,7 @@ def _run_kernel(k, sc, ctrl, ell, par, sws, ls, rec):
             else:
                 ua[i] = u[i]
                 x[2 * n + i] = u[i]
-            tj[i] = ua[i] + dist_amp[i] * math.sin(dist_w[i] * t)
+            tj[i] = ua[i] + dist_amp[i] * math.sin(dist_w[i] * t + dist_ph[i])
         if _plant_forward(plant, th_true, q, qd, tj, qdd) != OK:
             return k, _EV_SINGULAR
         phi = PHI[k]
@@ -1461,7 +1470,8 @@ def _run_kernel(k, sc, ctrl, ell, par, sws, ls, rec):
             for j in range(p):
                 theta[j] += ts * thdot[j]
         # integrate to t_{k+1}
-        st = _rk4_interval(plant, dof, th_true, tau, x, u, t, ts, n_sub, dist_amp, dist_w, rk, vq, vqd, vtau, vqdd)
+        st = _rk4_interval(plant, dof, th_true, tau, x, u, t, ts, n_sub, dist_amp, dist_w, dist_ph, rk, vq, vqd, vtau,
+                           vqdd)
         k += 1
         if st != OK:
             return k, _EV_SINGULAR
@@ -1500,7 +1510,7 @@ def _run_python(k, sc, ctrl, ell, par, sws, ls, rec, plant, dyn_cache):
     """
     n_samples, ts, n_sub = sc.n_samples, sc.ts, sc.n_sub
     tau, amp, off, w = sc.tau, sc.traj_amp, sc.traj_off, sc.traj_w
-    dist_amp, dist_w = sc.dist_amp, sc.dist_w
+    dist_amp, dist_w, dist_ph = sc.dist_amp, sc.dist_w, sc.dist_ph
     mode, lam = ctrl.mode, ctrl.lam
     n = tau.shape[0]
     x = ls.x
@@ -1511,7 +1521,7 @@ def _run_python(k, sc, ctrl, ell, par, sws, ls, rec, plant, dyn_cache):
     h = ts / n_sub
 
     def deriv(f, xs, uk, t):
-        qdd = f(xs[:n], xs[n:2 * n], xs[2 * n:] + dist_amp * np.sin(dist_w * t))
+        qdd = f(xs[:n], xs[n:2 * n], xs[2 * n:] + dist_amp * np.sin(dist_w * t + dist_ph))
         return np.concatenate([xs[n:2 * n], qdd, (uk - xs[2 * n:]) * inv_tau])
 
     while k < n_samples:
@@ -1545,7 +1555,7 @@ def _run_python(k, sc, ctrl, ell, par, sws, ls, rec, plant, dyn_cache):
             return k, _EV_BLOWUP_TORQUE
         ua = np.where(lagging, x[2 * n:], u)
         x[2 * n:] = ua
-        tj = ua + dist_amp * np.sin(dist_w * t)
+        tj = ua + dist_amp * np.sin(dist_w * t + dist_ph)
         try:
             qdd = np.asarray(f(q, qd, tj), dtype=float)
         except ValueError:

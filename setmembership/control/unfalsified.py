@@ -25,6 +25,31 @@ estimator's centre in the loop after a computation delay:
 * anything else of the estimator protocol
   (:class:`~setmembership.estimators.base.Estimator`): ``estimator.center``.
 
+**The point that enters the loop** (``centre`` and ``reference``):
+
+=================================  =====================================  ==========================
+point                              options                                cost per falsification
+=================================  =====================================  ==========================
+the recursive set's own centre     ``centre="center"`` (``"auto"`` for    free (ellipsoid); one
+(ellipsoid, parallelotope)         these estimators)                      n x n solve (parallelotope)
+Chebyshev centre, ties to the      ``centre="chebyshev"`` (``"auto"``     an LP over the set's faces
+parameter in the loop (the paper)  for the polytopes)                     (all strips since a reset)
+Chebyshev centre, ties to the      ``centre="chebyshev",                  the same
+estimator's default reference      reference="own"``
+Chebyshev centre, ties to a        ``centre="chebyshev",                  the same, plus the
+recursive set's centre             reference=EllipsoidEstimator(...)``    companion's updates
+interval-hull midpoint             ``centre="minimax"``                   2n extents (parallelotope)
+                                                                          or 2n LPs (polytope)
+=================================  =====================================  ==========================
+
+A ``reference`` estimator is a *companion*: it is given the same strips as
+``estimator`` (with its own inconsistency policy, which should be
+``"status"``) and reset with it; only its ``center`` is used, as the point
+the Chebyshev LP's ties are broken towards (a centre inside the exact set
+that follows the data, where the parameter in the loop lags a falsification
+behind). Which point tracks best is a question of measurement: see the robots
+page of the documentation.
+
 The switching rule itself (falsification test, delay, freeze after an empty
 set, resets) is :mod:`setmembership.control.switching`, compiled steps over a
 named state that this controller owns and that the compiled closed loop of
@@ -67,11 +92,15 @@ from ..status import InconsistentDataError, Status
 from . import switching as sw
 from .computed_torque import computed_torque
 
-__all__ = ["UnfalsifiedController", "physical_prior", "CENTRE_METHODS", "SWITCHING_RULES",
+__all__ = ["UnfalsifiedController", "physical_prior", "CENTRE_METHODS", "REFERENCES", "SWITCHING_RULES",
            "ellipsoid_update_flops", "parallelotope_update_flops", "ELLIPSOID_RESETS"]
 
 #: Accepted values of ``centre``: ``"auto"`` picks by estimator type (see module doc).
 CENTRE_METHODS = ("auto", "chebyshev", "minimax", "center")
+
+#: Accepted strings of ``reference`` (the Chebyshev centre's tie-break): the parameter
+#: in the loop (the paper), or the estimator's own default (``reference=None``).
+REFERENCES = ("theta", "own")
 
 #: ``"falsification"``: switch only when the parameter in the loop is falsified
 #: (the paper); ``"every-sample"``: certainty equivalence, the newest centre after
@@ -235,6 +264,12 @@ class UnfalsifiedController:
         With ``auto_reset``: after a restart, re-apply up to this many of the
         most recent samples, newest first (default
         :data:`config.AUTO_RESET_REPLAY_SAMPLES`; 0: none). See Notes.
+    reference : str or Estimator
+        With ``centre="chebyshev"``: the point the LP's ties are broken
+        towards: ``"theta"`` (default, the parameter in the loop),
+        ``"own"`` (the estimator's default), or a companion estimator of the
+        same size, fed the same strips and reset with this one, whose
+        ``center`` is the reference (not with ``auto_reset``). See the module notes.
 
     Attributes
     ----------
@@ -310,7 +345,7 @@ class UnfalsifiedController:
                  delay=config.DEFAULT_COMPUTATION_DELAY, auto_reset=False,
                  switching="falsification", centre="auto", prior_box=None,
                  falsification_tol=config.FALSIFICATION_TOL, ellipsoid_reset="recentre", theta_fallback=None,
-                 plant=None, replay_samples=config.AUTO_RESET_REPLAY_SAMPLES):
+                 plant=None, replay_samples=config.AUTO_RESET_REPLAY_SAMPLES, reference="theta"):
         for attr in _ESTIMATOR_MEMBERS:
             if not hasattr(estimator, attr):
                 raise ValueError(f"estimator must have '{attr}' (the estimator protocol, "
@@ -373,6 +408,20 @@ class UnfalsifiedController:
         self.theta0 = as_vector(theta0, "theta0", n).copy()
         if not (lower <= self.theta0).all() or not (self.theta0 <= upper).all():
             raise ValueError("theta0 must lie inside prior_box")
+        if isinstance(reference, str):
+            if reference not in REFERENCES:
+                raise ValueError(f"reference must be one of {REFERENCES} or an estimator, got {reference!r}")
+        else:
+            for attr in ("n_params", "update_batch", "reset", "center"):
+                if not hasattr(reference, attr):
+                    raise ValueError(f"reference must be one of {REFERENCES} or an estimator (with '{attr}')")
+            if int(reference.n_params) != n:
+                raise ValueError(f"reference must have the plant's {n} parameters, got {reference.n_params}")
+            if self.auto_reset:
+                raise ValueError("reference: a companion estimator does not go with auto_reset")
+            if reference is estimator:
+                raise ValueError("reference must be another estimator than estimator (or 'own')")
+        self.reference = reference
         #: whether the estimator's update runs inside the compiled loop
         self.compiled = is_compiled(estimator)
         self.state = sw.new_switch_state(self.theta0)
@@ -487,6 +536,8 @@ class UnfalsifiedController:
 
     def _reset_estimator(self):
         self.state.flags["frozen"][0] = False
+        if not isinstance(self.reference, str):
+            reset_at(self.reference, self.state.theta.copy(), self.prior_lower, self.prior_upper)
         if self.ellipsoid_reset == "recentre":
             reset_at(self.estimator, self.state.theta.copy(), self.prior_lower, self.prior_upper)
         else:
@@ -623,6 +674,7 @@ class UnfalsifiedController:
         m = Phi.shape[0]
         self.state = sw.grow_switch_state(self.state, m)
         bounds = np.ascontiguousarray(np.resize(self.dbar, m))
+        self._feed_companion(Phi, y, bounds)
         if getattr(self.estimator, "drift", None) is None or m == 0:
             statuses = self._feed_rows(Phi, y, bounds, times)
             if self.auto_reset:
@@ -635,6 +687,17 @@ class UnfalsifiedController:
             if self.auto_reset:
                 self._remember(Phi[a:b], y[a:b], bounds[a:b], times[a:b])
         return statuses
+
+    def _feed_companion(self, Phi, y, bounds):
+        """The same strips to a companion ``reference`` estimator (its statuses are its own business)."""
+        ref = self.reference
+        if isinstance(ref, str) or Phi.shape[0] == 0:
+            return
+        if getattr(ref, "drift", None) is not None:
+            n = self.n_dof
+            ref.update_batch(Phi, y, bounds, rows_per_sample=n)
+        else:
+            ref.update_batch(Phi, y, bounds)
 
     def _feed_rows(self, Phi, y, bounds, times):
         """:meth:`feed` on prepared arrays (one sample at a time for a drifting estimator)."""
@@ -811,7 +874,12 @@ class UnfalsifiedController:
         t0 = time.perf_counter()
         try:
             if method == "chebyshev":
-                c, _radius = est.chebyshev_center(reference=self.state.theta.copy())
+                ref = self.reference
+                if isinstance(ref, str):
+                    point = self.state.theta.copy() if ref == "theta" else None
+                else:
+                    point = ref.center
+                c, _radius = est.chebyshev_center(reference=point)
             elif method == "minimax":
                 c = est.minimax_center()
             else:
@@ -837,4 +905,7 @@ class UnfalsifiedController:
     def __repr__(self):
         return (f"UnfalsifiedController(estimator={type(self.estimator).__name__}, "
                 f"dbar={self.dbar.tolist()}, lam={self.lam}, delay={self.delay}, "
-                f"auto_reset={self.auto_reset}, switching={self.switching!r}, centre={self.centre!r})")
+                f"auto_reset={self.auto_reset}, switching={self.switching!r}, centre={self.centre!r}"
+                + ("" if isinstance(self.reference, str) and self.reference == "theta" else
+                   f", reference={self.reference if isinstance(self.reference, str) else type(self.reference).__name__}")
+                + ")")
