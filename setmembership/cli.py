@@ -12,9 +12,12 @@ Sub-commands:
   [--motion walk|ramp] [--plant regression|arm]`` every estimator with a drift
   step against the exact set of a drifting parameter
   (:func:`setmembership.compare.compare_drift`);
-* ``setmembership robot [ur5|panda|...] [--out DIR] [--t-final S] [--lp-t-final S]``
-  -- the paper's load-switching experiment on a robot arm from its URDF
-  (needs the extra ``robots``; :func:`setmembership.robot.run_robot`).
+* ``setmembership robot [ur5|panda|...|two-link] [--controllers A,B] [--trials K]
+  [--t-final S] [--slow-t-final S] [--interval S] [--payload MASS|PROFILE[:MASS]]
+  [--prior REL,ABS] [--seed N] [--workers K] [--out DIR]`` -- the paper's
+  load-switching experiment (and a slowly varying payload) on a robot arm from
+  its URDF, K perturbed runs per controller (needs the extra ``robots``;
+  :func:`setmembership.robot.run_robot`).
 
 ``python -m setmembership`` is the same tool.
 
@@ -238,6 +241,72 @@ def _drift(text):
     return v
 
 
+def _controllers(text):
+    from .robot import CONTROLLERS, PAYLOAD_CONTROLLERS
+
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError("expected a comma-separated list of controllers")
+    known = CONTROLLERS + PAYLOAD_CONTROLLERS[:-1]
+    for c in names:
+        if c not in known:
+            raise argparse.ArgumentTypeError(f"unknown controller {c!r} (known: {', '.join(known)})")
+    return list(dict.fromkeys(names))
+
+
+def _payload(text):
+    """``MASS``, ``PROFILE`` or ``PROFILE:MASS`` -> (profiles, mass or None)."""
+    from .robot import PAYLOAD_PROFILES
+
+    head, _, tail = text.partition(":")
+    if head in PAYLOAD_PROFILES:
+        profiles, mass_text = (head,), tail
+    elif tail:
+        raise argparse.ArgumentTypeError(f"expected MASS, PROFILE or PROFILE:MASS with PROFILE one of "
+                                         f"{', '.join(PAYLOAD_PROFILES)}, got {text!r}")
+    else:
+        profiles, mass_text = None, head
+    if not mass_text:
+        return profiles, None
+    try:
+        mass = float(mass_text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a mass in kg or a profile ({', '.join(PAYLOAD_PROFILES)}), "
+                                         f"got {text!r}") from None
+    if not (math.isfinite(mass) and mass > 0):
+        raise argparse.ArgumentTypeError(f"the payload mass must be a positive finite number of kg, got {mass_text}")
+    return profiles, mass
+
+
+def _prior(text):
+    """``REL,ABS``: the prior box's relative and absolute half-widths."""
+    parts = text.split(",")
+    try:
+        rel, ab = (float(v) for v in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected REL,ABS (two numbers), got {text!r}") from None
+    if not (math.isfinite(rel) and math.isfinite(ab) and rel >= 0 and ab >= 0 and rel + ab > 0):
+        raise argparse.ArgumentTypeError(f"REL and ABS must be finite, >= 0 and not both 0, got {text!r}")
+    return rel, ab
+
+
+def _check_robot(parser, args):
+    """The combinations of robot's options that do not go together (reported before any work)."""
+    from .robot import CONTROLLERS, PAYLOAD_CONTROLLERS
+
+    if not args.interval < args.t_final:
+        parser.error(f"robot: --interval ({args.interval:g} s) must be below --t-final ({args.t_final:g} s): the "
+                     "errors are reported after the first interval")
+    if args.name not in ("two-link",) and args.controllers and "exact-polytope" in args.controllers:
+        parser.error("robot: --controllers exact-polytope needs at most 16 parameters (the two-link arm)")
+    profiles = args.payload[0]
+    if args.controllers and profiles:
+        pool = CONTROLLERS if profiles == ("switch",) else PAYLOAD_CONTROLLERS
+        if not any(c in pool for c in args.controllers):
+            parser.error(f"robot: none of --controllers runs with --payload {profiles[0]} "
+                         f"(its controllers: {', '.join(pool)})")
+
+
 def _check_compare(parser, args):
     """The combinations of compare's options that do not go together (reported before any work)."""
     if args.drift is None:
@@ -341,21 +410,38 @@ def build_parser():
 
     from .robot import OUTPUT_FILES as ROBOT_FILES
 
+    from .robot import CONTROLLERS, DEFAULT_CONTROLLERS, PAYLOAD_CONTROLLERS, PAYLOAD_PROFILES, ROBOTS
+
     rob = sub.add_parser(
-        "robot", help="the paper's load-switching experiment on a robot arm from its URDF (extra 'robots')",
+        "robot", help="unfalsified control of a robot arm (URDF) over perturbed runs (extra 'robots')",
         description="Unfalsified adaptive computed-torque control of a robot arm of example-robot-data "
-                    "through Pinocchio, the payload switching every 0.5 s: the ellipsoid, the validated and "
-                    "the LP centre, and computed torque with the true parameter as the floor. Writes "
-                    "robot_metrics.json, robot_table.md (tracking errors, falsifications per interval, "
-                    "controller compute per sample and per falsification, real-time factor) and figures.")
-    rob.add_argument("name", nargs="?", default="ur5", choices=("ur5", "ur10", "panda", "z1"),
+                    "through Pinocchio (or the paper's two-link arm): the payload switching every --interval s, "
+                    "and a slowly varying payload; each controller runs --trials times with drawn disturbance "
+                    "phases, strip half-widths changed by 1e-9 and drawn payloads. Writes robot_metrics.json "
+                    "(every run), robot_table.md (median and range of every metric, tracks yes/no against a "
+                    "stated threshold, compute per sample, real-time factor) and figures.")
+    rob.add_argument("name", nargs="?", default="ur5", choices=ROBOTS,
                      help="the robot (default ur5: 6 joints, 36 base parameters)")
+    rob.add_argument("--controllers", type=_controllers, default=None,
+                     help="comma-separated, of: " + ", ".join(CONTROLLERS + PAYLOAD_CONTROLLERS[:-1])
+                          + " (default: " + ", ".join(DEFAULT_CONTROLLERS) + ", exact-polytope on the two-link arm, "
+                          "and every slowly-varying-payload controller)")
+    rob.add_argument("--trials", type=_positive_int, default=10, help="runs per controller, >= 1 (default 10)")
+    rob.add_argument("--t-final", type=_noise, default=2.0, help="horizon of the runs, s (default 2)")
+    rob.add_argument("--slow-t-final", "--lp-t-final", dest="slow_t_final", type=_noise, default=0.6,
+                     help="horizon of the validated and LP runs, s (default 0.6; their LPs grow with the data)")
+    rob.add_argument("--interval", type=_noise, default=0.5,
+                     help="time between payload switches, s (default 0.5); errors are reported after the first")
+    rob.add_argument("--payload", type=_payload, default=(None, None), metavar="MASS|PROFILE[:MASS]",
+                     help="payload mass in kg (default: the robot's, 5 kg on the UR5), and/or a profile: "
+                          + " or ".join(PAYLOAD_PROFILES) + " (default both experiments)")
+    rob.add_argument("--prior", type=_prior, default=None, metavar="REL,ABS",
+                     help="prior box: nominal parameters +/- (REL |theta| + ABS) (default 1,1; two-link 10,1)")
+    rob.add_argument("--seed", type=_seed, default=0, help="seed of the perturbed runs, >= 0 (default 0)")
+    rob.add_argument("--workers", type=_positive_int, default=None,
+                     help="worker processes, >= 1 (default: CPUs; 1: run in this process)")
     rob.add_argument("--out", default="robot_results", type=_out_dir(ROBOT_FILES),
                      help=out_help.format("robot_results"))
-    rob.add_argument("--t-final", type=_noise, default=2.0,
-                     help="horizon of the ellipsoid and true-parameter runs, s (default 2)")
-    rob.add_argument("--lp-t-final", type=_noise, default=1.0,
-                     help="horizon of the validated and LP runs, s (default 1; their LPs grow with the data)")
     rob.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     rob.add_argument("--no-progress", action="store_true", help="no progress output")
     return parser
@@ -368,14 +454,23 @@ def _robot(args, bar, say):
     except ImportError as exc:
         print(f"{_PROG}: error: {exc}", file=sys.stderr)
         return 2
+    from .compare import SerialExecutor
+    from .robot import PAYLOAD_PROFILES
+
     replacing = os.path.isdir(args.out)
+    profiles, mass = args.payload
+    executor = SerialExecutor() if args.workers == 1 else None
     try:
         with _CompileNotice(say):
-            m = run_robot(args.name, args.out, t_final=args.t_final, lp_t_final=args.lp_t_final,
-                          figures=not args.no_figures, progress=None if bar is None else say)
+            m = run_robot(args.name, args.out, controllers=args.controllers, trials=args.trials,
+                          t_final=args.t_final, slow_t_final=args.slow_t_final, interval=args.interval,
+                          payload=mass, profiles=profiles or PAYLOAD_PROFILES, prior=args.prior, seed=args.seed,
+                          workers=args.workers, executor=executor, figures=not args.no_figures, progress=bar)
     except ImportError as exc:
         print(f"{_PROG}: error: {exc}", file=sys.stderr)
         return 2
+    if bar is not None:
+        bar.close()
     print(render_table(m))
     print(f"wrote {', '.join(m['files'])} to {args.out}" + (" (replacing the previous run)" if replacing else ""))
     return 0
@@ -476,11 +571,14 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if args.command == "compare":
         _check_compare(parser, args)
+    if args.command == "robot":
+        _check_robot(parser, args)
     label = args.command
     bar = None
-    if not args.no_progress and label != "robot":
+    if not args.no_progress:
         rep = label == "reproduce"
-        bar = ProgressBar(label, unit="s simulated" if rep else "trials", eta=not rep)
+        bar = ProgressBar(label, unit="s simulated" if rep else ("runs" if label == "robot" else "trials"),
+                          eta=not rep)
 
     def say(text):
         if bar is not None:
@@ -492,7 +590,7 @@ def main(argv=None):
         if args.command == "reproduce":
             return _reproduce(args, bar, say)
         if args.command == "robot":
-            return _robot(args, None if args.no_progress else True, say)
+            return _robot(args, bar, say)
         return _compare(args, bar, say)
     except (OutputDirError, OSError) as exc:  # e.g. the directory changed while computing, disk full
         if bar is not None:

@@ -68,7 +68,7 @@ import numpy as np
 __all__ = ["robot_scenario", "robot_controllers", "robot_payload_scenario", "robot_payload_controllers",
            "trial_perturbation", "payload_direction_drift", "prior_box", "run_robot", "run_robot_trial", "summarize", "render_table", "ROBOT_DEFAULTS",
            "ROBOTS", "CONTROLLERS", "DEFAULT_CONTROLLERS", "SLOW_CONTROLLERS", "PAYLOAD_CONTROLLERS",
-           "PAYLOAD_PROFILES", "OUTPUT_FILES", "TRACKING_MAX_ERROR_MRAD", "BOUND_PERTURBATION", "PAYLOAD_RANGE"]
+           "PAYLOAD_PROFILES", "OUTPUT_FILES", "TRACKING_MAX_ERROR_MRAD", "GENERIC_DISTURBANCE_ACCELERATION", "BOUND_PERTURBATION", "PAYLOAD_RANGE"]
 
 #: The experiment's settings per robot: disturbance amplitude per joint (N m, the
 #: strips' half-widths are twice these, as the paper's ``dbar = 2 |d|``), its
@@ -147,11 +147,40 @@ def _arm_name(arm):
     return "two-link" if isinstance(arm, TwoLinkArm) else arm.model.name
 
 
+#: An arm without its own entry in :data:`ROBOT_DEFAULTS` gets a disturbance of this many
+#: rad/s^2 on every joint, :math:`A_i = a\\,M_{ii}(q_0)` (the UR5's and the Panda's
+#: amplitudes are 0.4 to 3 times their joints' inertias).
+GENERIC_DISTURBANCE_ACCELERATION = 0.5
+
+
+def _generic_settings(arm):
+    """Settings for an arm without its own defaults, scaled to it.
+
+    The trajectory swings from ``q0`` to ``q0 + 0.6`` rad; ``q0`` puts the
+    swing in the middle of each joint's position limits (0 where a limit is
+    not finite). The disturbance amplitudes are
+    :data:`GENERIC_DISTURBANCE_ACCELERATION` times the joints' inertias at
+    ``q0``: a fixed amplitude in N m (0.5 before) drives a light wrist or
+    gripper joint of the Z1 (3e-4 kg m^2) at 1500 rad/s^2, and even computed
+    torque with the true parameter then misses the trajectory by 350 mrad.
+    """
+    import pinocchio as pin
+
+    n = arm.n_dof
+    lo = np.asarray(arm.model.lowerPositionLimit[:n], dtype=float)
+    hi = np.asarray(arm.model.upperPositionLimit[:n], dtype=float)
+    finite = np.isfinite(lo) & np.isfinite(hi) & (hi - lo < 1e6)
+    offset = np.where(finite, 0.5 * (lo + hi) - 0.3, 0.0)
+    M = pin.crba(arm.model, arm.data, offset)
+    amp = GENERIC_DISTURBANCE_ACCELERATION * np.diag(M)
+    return {"disturbance": amp.tolist(), "frequencies": list(7.0 + np.arange(n)), "offset": offset.tolist()}
+
+
 def _config(arm, settings):
-    cfg = dict(_settings(_arm_name(arm)))
-    if len(cfg["disturbance"]) != arm.n_dof:  # an arm without its own defaults
-        cfg.update(disturbance=[0.5] * arm.n_dof, frequencies=list(7.0 + np.arange(arm.n_dof)),
-                   offset=[0.0] * arm.n_dof)
+    name = _arm_name(arm)
+    cfg = dict(_settings(name))
+    if name not in ROBOT_DEFAULTS:  # an arm without its own defaults
+        cfg.update(_generic_settings(arm))
     cfg.update(settings or {})
     return cfg
 

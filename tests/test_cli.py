@@ -24,7 +24,7 @@ def quick_run(tmp_path_factory):
     return code, out
 
 
-@pytest.mark.parametrize("args", [["--help"], ["reproduce", "--help"], ["compare", "--help"]])
+@pytest.mark.parametrize("args", [["--help"], ["reproduce", "--help"], ["compare", "--help"], ["robot", "--help"]])
 def test_help_of_every_subcommand(args, capsys):
     with pytest.raises(SystemExit) as exc:
         main(args)
@@ -35,6 +35,10 @@ def test_help_of_every_subcommand(args, capsys):
         assert "--quick" in text and "--out" in text
     if args[0] == "compare":
         assert "--plant" in text and "--trials" in text and "--workers" in text
+    if args[0] == "robot":
+        for opt in ("--controllers", "--trials", "--t-final", "--interval", "--payload", "--prior", "--seed",
+                    "--workers"):
+            assert opt in text
 
 
 def test_python_dash_m_entry_point():
@@ -217,6 +221,26 @@ def _one_error_line(capsys, args):
     (["reproduce", "--workers", "-3"], "--workers"),
     (["frobnicate"], "invalid choice"),
     ([], "required"),
+    (["robot", "r2d2"], "invalid choice"),
+    (["robot", "--trials", "0"], "--trials"),
+    (["robot", "--trials", "1.5"], "--trials"),
+    (["robot", "--controllers", "ellipsoid,kalman"], "unknown controller 'kalman'"),
+    (["robot", "--controllers", ","], "--controllers"),
+    (["robot", "--t-final", "0"], "--t-final"),
+    (["robot", "--slow-t-final", "inf"], "--slow-t-final"),
+    (["robot", "--interval", "-1"], "--interval"),
+    (["robot", "--interval", "2", "--t-final", "2"], "--interval (2 s) must be below --t-final"),
+    (["robot", "--payload", "0"], "positive"),
+    (["robot", "--payload", "heavy"], "--payload"),
+    (["robot", "--payload", "spiral:3"], "PROFILE one of switch, ramp"),
+    (["robot", "--payload", "ramp:-2"], "positive"),
+    (["robot", "--payload", "ramp", "--controllers", "ellipsoid"], "none of --controllers runs with --payload ramp"),
+    (["robot", "--prior", "1"], "REL,ABS"),
+    (["robot", "--prior", "0,0"], "not both 0"),
+    (["robot", "--prior", "1,nan"], "--prior"),
+    (["robot", "--seed", "-1"], "--seed"),
+    (["robot", "--workers", "0"], "--workers"),
+    (["robot", "ur5", "--controllers", "exact-polytope"], "at most 16 parameters"),
 ])
 def test_bad_arguments_are_one_line_errors(capsys, args, expect):
     assert expect in _one_error_line(capsys, args)
@@ -371,3 +395,63 @@ def test_quick_says_that_it_does_not_use_workers(tmp_path, monkeypatch, capsys):
     assert main(["reproduce", "--quick", "--workers", "2", "--out", str(tmp_path / "q"), "--no-progress",
                  "--no-figures"]) == 0
     assert "--quick runs in one process (--workers 2 not used)" in capsys.readouterr().err
+
+
+def test_robot_two_link_multi_trial_run(tmp_path, capsys):
+    """`robot two-link`: K perturbed runs per controller, medians and ranges of the per-run numbers,
+    the table written from the JSON; the two-link arm needs no Pinocchio (the compiled loop)."""
+    import numpy as np
+
+    from setmembership.robot import render_table
+
+    out = tmp_path / "two"
+    assert main(["robot", "two-link", "--trials", "3", "--t-final", "1.2", "--interval", "0.4",
+                 "--controllers", "ellipsoid,parallelotope,exact-polytope,true-parameter,parallelotope-payload-drift",
+                 "--workers", "1", "--no-progress", "--no-figures", "--out", str(out)]) == 0
+    m = json.loads((out / "robot_metrics.json").read_text())
+    assert (out / "robot_table.md").read_text() == render_table(m)
+    assert "median [min, max]" in capsys.readouterr().out
+    runs = m["switch"]["runs"]
+    assert [r["controller"] for r in runs] == [c for c in ("ellipsoid", "parallelotope", "exact-polytope",
+                                                           "true-parameter") for _ in range(3)]
+    for name, summ in m["switch"]["summary"].items():
+        rms = [r["rms_after_mrad"] for r in runs if r["controller"] == name]
+        assert summ["runs"] == 3 and summ["rms_after_mrad"]["median"] == pytest.approx(float(np.median(rms)))
+        assert summ["rms_after_mrad"]["min"] == min(rms) and summ["rms_after_mrad"]["max"] == max(rms)
+        assert summ["tracking_runs"] == sum(r["tracks"] for r in runs if r["controller"] == name)
+        # three switching intervals of 0.4 s in 1.2 s
+        assert len(summ["falsifications_per_interval_median"]) == 3
+    # trial 0 is the nominal experiment, the others are drawn (the same draws for every controller)
+    pert = {r["trial"]: r["perturbation"] for r in runs if r["controller"] == "ellipsoid"}
+    assert pert[0]["phase"] == [0.0, 0.0] and pert[0]["bound_scale"] == 1.0
+    assert pert[1]["phase"] != pert[2]["phase"] and 0 < abs(pert[1]["bound_scale"] - 1.0) <= 1e-9
+    assert all(r["perturbation"] == pert[r["trial"]] for r in runs)
+    floor = [r for r in runs if r["controller"] == "true-parameter"]
+    assert all(r["tracks"] and r["falsifications"] == 0 for r in floor)
+    assert all(r["empty_set_samples"] == 0 for r in runs)  # the true parameter is never falsified
+    pay = m["ramp"]["runs"]
+    assert {r["controller"] for r in pay} == {"parallelotope-payload-drift", "true-parameter"}
+    assert all(r["empty_set_samples"] == 0 for r in pay)  # the drift set holds the moving true parameter
+
+
+def test_robot_runs_on_any_executor():
+    """run_robot on a thread pool gives the per-run numbers of the serial executor (the runs are deterministic)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from setmembership.compare import SerialExecutor
+    from setmembership.robot import run_robot
+
+    import tempfile
+
+    kw = dict(controllers=["ellipsoid", "true-parameter"], trials=2, t_final=0.6, interval=0.3,
+              profiles=("switch",), figures=False)
+    with tempfile.TemporaryDirectory() as tmp:
+        a = run_robot("two-link", os.path.join(tmp, "a"), executor=SerialExecutor(), **kw)
+        with ThreadPoolExecutor(2) as pool:
+            b = run_robot("two-link", os.path.join(tmp, "b"), executor=pool, **kw)
+    key = ("controller", "trial", "rms_after_mrad", "max_after_mrad", "falsifications")
+    assert [[r[k] for k in key] for r in a["switch"]["runs"]] == [[r[k] for k in key] for r in b["switch"]["runs"]]
+    with pytest.raises(ValueError, match="trials"):
+        run_robot("two-link", "unused", trials=0, **{k: v for k, v in kw.items() if k != "trials"})
+    with pytest.raises(ValueError, match="name"):
+        run_robot("r2d2", "unused", **kw)

@@ -105,25 +105,45 @@ def test_panda_seven_dof_closed_loop():
 
 
 @needs_examples
-def test_robot_command_writes_table_and_metrics(tmp_path):
+def test_robot_command_multi_trial_run_on_the_ur5(tmp_path):
     from setmembership.cli import main
     from setmembership.robot import render_table
 
     out = tmp_path / "robot"
-    assert main(["robot", "ur5", "--out", str(out), "--t-final", "0.55", "--lp-t-final", "0.52", "--no-progress",
-                 "--no-figures"]) == 0
+    assert main(["robot", "ur5", "--out", str(out), "--trials", "2", "--t-final", "0.6", "--slow-t-final", "0.52",
+                 "--controllers", "parallelotope,validated,true-parameter,parallelotope-payload-drift",
+                 "--payload", "4", "--prior", "1,0.5", "--seed", "3", "--workers", "1", "--no-progress"]) == 0
     m = json.loads((out / "robot_metrics.json").read_text())
-    assert [r["controller"] for r in m["runs"]] == ["ellipsoid", "validated", "lp", "true-parameter"]
-    assert m["n_params"] == 36 and all(r["stable"] for r in m["runs"])
+    assert m["n_params"] == 36 and m["trials"] == 2 and m["seed"] == 3 and m["prior"] == [1.0, 0.5]
     assert (out / "robot_table.md").read_text() == render_table(m)
-    lp = m["runs"][2]
-    assert lp["shortened"] and lp["compute_ms_per_falsification"] > 0 and lp["real_time_factor"] > 0
-    # the slowly varying payload experiment, over the same horizon by default
-    pay = m["payload"]
-    assert [r["controller"] for r in pay["runs"]] == ["ellipsoid-drift", "ellipsoid-auto-reset", "true-parameter"]
-    assert all(r["stable"] and r["t_final"] == 0.55 for r in pay["runs"])
-    assert pay["runs"][0]["empty_set_samples"] == 0  # the drift bound holds the moving true parameter
-    assert "Slowly varying payload" in (out / "robot_table.md").read_text()
+    runs = m["switch"]["runs"]
+    assert [r["controller"] for r in runs] == ["parallelotope"] * 2 + ["validated"] * 2 + ["true-parameter"] * 2
+    assert all(r["stable"] and r["empty_set_samples"] == 0 for r in runs)
+    assert {r["t_final"] for r in runs if r["controller"] == "validated"} == {0.52}  # the slow ones are shorter
+    assert runs[1]["perturbation"]["payload"] != 4.0 and runs[0]["perturbation"]["payload"] == 4.0
+    par = m["switch"]["summary"]["parallelotope"]
+    assert par["real_time_factor"]["median"] > 0 and par["falsifications"]["min"] > 0
+    assert "compiled updates and centres replayed" in m["switch"]["compute_kind"]["parallelotope"]
+    assert [r["controller"] for r in m["ramp"]["runs"]] == ["parallelotope-payload-drift"] * 2 + ["true-parameter"] * 2
+    for f in ("robot_tracking.png", "robot_falsifications.png", "robot_boxplots.png", "robot_payload.png"):
+        assert (out / f).is_file() and f in m["files"]
+
+
+@needs_examples
+def test_z1_floor_tracks_with_its_scaled_disturbance():
+    """The Z1 had no settings of its own: 0.5 N m on joints of 3e-4 kg m^2 made even the true parameter
+    miss by 350 mrad (611 before). Its disturbance is now scaled to its joints' inertias."""
+    from setmembership.robot import GENERIC_DISTURBANCE_ACCELERATION, _config, robot_scenario
+
+    z1 = URDFArm.from_example("z1")
+    cfg = _config(z1, None)
+    assert np.all(np.asarray(cfg["disturbance"]) < 0.5) and GENERIC_DISTURBANCE_ACCELERATION > 0
+    lo, hi = z1.model.lowerPositionLimit[:z1.n_dof], z1.model.upperPositionLimit[:z1.n_dof]
+    q0 = np.asarray(cfg["offset"])
+    assert np.all(q0 >= lo) and np.all(q0 + 0.6 <= hi)  # the swing stays inside the joint limits
+    sc = robot_scenario(z1, t_final=0.7)
+    res = simulate(sc, ComputedTorqueController(None, plant=z1))
+    assert res.stable and np.abs(res.error[res.t >= 0.5]).max() < 0.02  # rad; measured 5.5 mrad over 2 s
 
 
 @needs_examples
@@ -141,17 +161,31 @@ def test_robot_payload_scenario_moves_the_base_parameters(ur5):
     ctls = robot_payload_controllers(ur5, sc)
     np.testing.assert_array_equal(ctls["ellipsoid-drift"].estimator.drift, delta)
     assert ctls["ellipsoid-auto-reset"].auto_reset and ctls["ellipsoid-auto-reset"].estimator.drift is None
+    # the drift set shaped like the payload holds every true step, and is thin across the payload's direction
+    from setmembership.robot import payload_direction_drift
+
+    W = payload_direction_drift(sc).shape
+    steps = np.diff(sc.thetas, axis=0)
+    assert np.all(np.einsum("ij,ij->i", steps, np.linalg.solve(W, steps.T).T) <= 1.0)
+    ev = np.linalg.eigvalsh(W)
+    assert ev[-1] > 1e10 * ev[0]
+    assert ctls["parallelotope-payload-drift"].estimator.drift.shape.shape == (36, 36)
 
 
-def test_docs_table_is_the_commands_output():
-    """docs/robots.md includes robot_table.md, written by `setmembership robot ur5 --out docs/_generated/robot`."""
-    from setmembership.robot import render_table
+@pytest.mark.parametrize("robot, n_params", [("ur5", 36), ("panda", 43)])
+def test_docs_tables_are_the_commands_output(robot, n_params):
+    """docs/robots.md includes robot_table.md of `setmembership robot ROBOT --out docs/_generated/robot/ROBOT`."""
+    from setmembership.robot import render_table, summarize
 
-    path = os.path.join(DOCS_RESULTS, "robot_metrics.json")
-    if not os.path.exists(path):
-        pytest.skip("docs/robot_results not generated")
-    with open(path) as fh:
-        m = json.load(fh)
-    with open(os.path.join(DOCS_RESULTS, "robot_table.md")) as fh:
-        assert fh.read() == render_table(m)
-    assert m["robot"] == "ur5" and m["n_params"] == 36
+    for sub in (robot, robot + "_slow"):
+        path = os.path.join(DOCS_RESULTS, sub, "robot_metrics.json")
+        if not os.path.exists(path):
+            pytest.skip(f"docs/_generated/robot/{sub} not generated")
+        with open(path) as fh:
+            m = json.load(fh)
+        with open(os.path.join(DOCS_RESULTS, sub, "robot_table.md")) as fh:
+            assert fh.read() == render_table(m)
+        assert m["robot"] == robot and m["n_params"] == n_params
+        for prof in ("switch", "ramp"):
+            if m.get(prof):  # the medians are those of the per-run numbers kept in the JSON
+                assert summarize(m[prof]["runs"]) == m[prof]["summary"]
