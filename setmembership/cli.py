@@ -450,7 +450,9 @@ def build_parser():
 def _robot(args, bar, say):
     try:
         from .robot import render_table, run_robot
-        from .plants.urdf import URDFArm  # noqa: F401  (Pinocchio is needed)
+
+        if args.name != "two-link":
+            from .plants.urdf import URDFArm  # noqa: F401  (Pinocchio is needed)
     except ImportError as exc:
         print(f"{_PROG}: error: {exc}", file=sys.stderr)
         return 2

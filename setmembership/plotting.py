@@ -506,12 +506,12 @@ def _robot_series_figure(series, title, path):
     fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     for name, sr in series.items():
         t = np.asarray(sr["t"])
-        axes[0].plot(t, np.maximum(np.asarray(sr["error_norm_mrad"]), 1e-6), label=name, lw=0.8)
+        axes[0].plot(t, np.maximum(np.asarray(sr["error_norm_mrad"]), 1e-2), label=name, lw=0.8)
         if name != "true-parameter":
-            axes[1].plot(t, sr["theta_rel_error"], label=name, lw=0.8)
-    axes[0].set_ylabel("tracking error |q_d - q|,\nnorm over the joints (mrad)")
+            axes[1].plot(t, np.maximum(np.asarray(sr["theta_rel_error"]), 1e-4), label=name, lw=0.8)
+    axes[0].set_ylabel("tracking error |q_d - q|, norm over\nthe joints (mrad; drawn >= 0.01)")
     axes[0].set_yscale("log")
-    axes[1].set_ylabel("relative parameter error\n|theta - theta_true| / |theta_true|")
+    axes[1].set_ylabel("relative parameter error\n|theta - theta_true| / |theta_true|\n(drawn >= 1e-4)")
     axes[1].set_yscale("log")
     axes[1].set_xlabel("t (s)")
     for ax in axes:

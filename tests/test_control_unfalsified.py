@@ -277,3 +277,47 @@ def test_auto_reset_replay_never_crosses_a_reset_or_restart():
         ellipsoid_controller(auto_reset=True, replay_samples=-1)
     with pytest.raises(ValueError, match="replay_samples"):
         ellipsoid_controller(auto_reset=True, replay_samples=1.5)
+
+
+def test_chebyshev_reference_options_and_companion_estimator():
+    """centre="chebyshev": ties to the parameter in the loop, to the estimator's own default, or to a
+    companion estimator's centre; the companion sees the same strips and is reset with the estimator."""
+    from setmembership import Box, EllipsoidEstimator, PolytopeEstimator
+
+    lo, up = physical_prior()
+    seen = []
+
+    class Recording(PolytopeEstimator):
+        def chebyshev_center(self, reference=None):
+            seen.append(None if reference is None else np.array(reference))
+            return super().chebyshev_center(reference=reference)
+
+    rng = np.random.default_rng(1)
+    Phi, y = rng.normal(size=(2, 4)), rng.normal(size=2)
+    for reference in ("theta", "own", "companion"):
+        comp = EllipsoidEstimator.from_box(lo, up, on_inconsistent="status") if reference == "companion" else None
+        ctl = UnfalsifiedController(Recording(Box(lo, up), on_inconsistent="status"), centre="chebyshev",
+                                    reference=comp if comp is not None else reference)
+        ctl.feed(Phi, y, np.zeros(2))
+        seen.clear()
+        ctl.compute_centre(0.0, 0.001)
+        if reference == "theta":
+            np.testing.assert_array_equal(seen[0], ctl.theta)
+        elif reference == "own":
+            assert seen[0] is None
+        else:
+            assert sum(comp.counts.values()) == 2  # the same strips
+            np.testing.assert_array_equal(seen[0], comp.center)
+            before = comp.center
+            ctl.reset(0.5)
+            assert not np.array_equal(comp.center, before)  # restarted with the estimator
+            assert "reference=EllipsoidEstimator" in repr(ctl)
+    est = PolytopeEstimator(Box(lo, up))
+    with pytest.raises(ValueError, match="reference"):
+        UnfalsifiedController(est, reference="ellipsoid")
+    with pytest.raises(ValueError, match="reference"):
+        UnfalsifiedController(est, reference=est)
+    with pytest.raises(ValueError, match="auto_reset"):
+        UnfalsifiedController(est, reference=EllipsoidEstimator.from_box(lo, up), auto_reset=True)
+    with pytest.raises(ValueError, match="parameters"):
+        UnfalsifiedController(est, reference=EllipsoidEstimator.from_box([0.0] * 3, [1.0] * 3))
