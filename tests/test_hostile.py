@@ -25,7 +25,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 from conftest import examples
-from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import HealthCheck, Phase, example, given, settings
 from hypothesis import strategies as st
 
 from setmembership import (EllipsoidEstimator, ParallelotopeEstimator, PolytopeEstimator, Status,
@@ -268,6 +268,9 @@ def test_polytope_keeps_truth(p):
 
 @settings(max_examples=examples(6, 150), **SETTINGS)
 @given(p=case_params)
+# found by the long run: HiGHS took the right-hand sides near 1e150 for infinite ("model error")
+@example(p={"n": 6, "m": 1, "phi_exp": 5, "thin_exp": 9, "theta_exp": 150, "gamma_exp": 3, "seed": 233288,
+            "corner": False, "axis_rows": True})
 def test_validated_keeps_truth(p):
     case = _case(p)
     if case is not None:

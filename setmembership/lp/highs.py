@@ -407,6 +407,11 @@ def chebyshev_lp(An, bn, bounded=False):
         results += r.results
         if r.status == "unbounded" or (r.status == "optimal" and r.value >= 0.0):
             break
+    if not any(t.status in ("optimal", "unbounded") for t in tries):
+        r = _chebyshev_framed(An, bn)  # HiGHS takes |b| >= 1e20 as infinite: solve in a moved, scaled frame
+        if r is not None:
+            tries.append(r)
+            results += r.results
     cands = [r for r in tries if r.status == "optimal"]
     if cands:
         best = max(cands, key=lambda r: r.value)
@@ -414,6 +419,44 @@ def chebyshev_lp(An, bn, bounded=False):
         best = next((r for r in tries if r.status == "unbounded"), tries[-1])
     best.results = results
     return best
+
+
+def _chebyshev_framed(An, bn):
+    r"""The Chebyshev LP in the frame :math:`x = x_0 + s z`, :math:`r = sho` (``None`` if no frame helps).
+
+    :math:`x_0` is the midpoint of the axis-aligned rows' bounds (0 on an axis
+    without both), :math:`s` the largest :math:`|b_i - a_i^\top x_0|`: a set far
+    from the origin (entries near 1e150), or tiny, is then posed with data of
+    order one. The ball's geometry is unchanged by a translation and a uniform
+    scaling, so the answer is the same LP's; its radius is evaluated on the
+    original rows as every answer is.
+    """
+    n = An.shape[1]
+    lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
+    nz = np.abs(An) > 0
+    axis = np.flatnonzero(nz.sum(axis=1) == 1)
+    for i in axis:
+        j = int(np.flatnonzero(nz[i])[0])
+        v = bn[i] / An[i, j]
+        if An[i, j] > 0:
+            hi[j] = min(hi[j], v)
+        else:
+            lo[j] = max(lo[j], v)
+    both = np.isfinite(lo) & np.isfinite(hi)
+    x0 = np.where(both, 0.5 * lo + 0.5 * hi, 0.0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        rhs = bn - An @ x0
+    scale = float(np.abs(rhs).max()) if rhs.size else 0.0
+    if not (math.isfinite(scale) and scale > 0.0) or (not x0.any() and 1e-8 < scale < 1e8):
+        return None
+    r = _chebyshev_once(An, rhs / scale, None)
+    if r.status != "optimal":
+        return r
+    x = x0 + scale * r.x
+    r_eval = float((bn - An @ x).min())
+    out = LPResult("optimal", x=x, value=r_eval, violation=-r_eval, results=r.results, message=r.message)
+    out.radius_lp = scale * r.radius_lp
+    return out
 
 
 def support_or_relax(d, An, bn, tol, chebyshev):
