@@ -270,3 +270,34 @@ __all__ += ["PAYLOAD_DRIFT_MARGIN"]
 #: on the grown set need headroom below the float64 maximum (about 1.8e308).
 DRIFT_MAX_BOUND = 1e300
 __all__ += ["DRIFT_MAX_BOUND"]
+
+#: Coulomb friction columns of :class:`~setmembership.plants.urdf.URDFArm`: the
+#: regressor entry is ``sign(qd)`` for ``|qd| > COULOMB_DEAD_BAND`` (rad/s or m/s)
+#: and 0 inside the dead band (a joint at rest, or nearly, carries no Coulomb
+#: torque in the model; a stiction torque there is model error, covered by the bound).
+COULOMB_DEAD_BAND = 1e-3
+
+#: ``identify``: defaults of the log-to-strips pipeline
+#: (:func:`setmembership.identification.log_to_strips`): the low-pass cut-off (Hz),
+#: the Butterworth order, the filter edge dropped at each end (in periods of the
+#: cut-off), the rate after decimation (in multiples of the cut-off).
+IDENTIFY_CUTOFF_HZ = 10.0
+IDENTIFY_FILTER_ORDER = 4
+IDENTIFY_EDGE_PERIODS = 2.0
+IDENTIFY_RATE_PER_CUTOFF = 10.0
+
+#: ``identify``: the noise bound used is this margin times the smallest consistent
+#: bound; the share of the log kept for training (the rest is held out); the prior
+#: box ``theta0 +/- (relative |theta0| + absolute)`` around the URDF's nominal values.
+IDENTIFY_MARGIN = 1.05
+IDENTIFY_SPLIT = 0.7
+IDENTIFY_PRIOR_RELATIVE = 1.0
+IDENTIFY_PRIOR_ABSOLUTE = 2.0
+
+#: ``identify``: the exact set's prediction interval costs two LPs over all strips
+#: per held-out row; it is computed on at most this many held-out rows (evenly spread).
+IDENTIFY_EXACT_ROWS = 40
+
+__all__ += ["COULOMB_DEAD_BAND", "IDENTIFY_CUTOFF_HZ", "IDENTIFY_FILTER_ORDER", "IDENTIFY_EDGE_PERIODS",
+            "IDENTIFY_RATE_PER_CUTOFF", "IDENTIFY_MARGIN", "IDENTIFY_SPLIT", "IDENTIFY_PRIOR_RELATIVE",
+            "IDENTIFY_PRIOR_ABSOLUTE", "IDENTIFY_EXACT_ROWS"]

@@ -4,7 +4,9 @@
   the ellipsoid-vs-polytope projections and the slowly varying payload), from
   the runs of :func:`setmembership.paper.reproduce`;
 * :func:`compare_figure` -- the ellipsoid-vs-polytope comparison of
-  :func:`setmembership.compare.compare`.
+  :func:`setmembership.compare.compare`;
+* :func:`identify_figures` -- measured torque against each estimator's guaranteed
+  band on the held-out part of a log (:func:`setmembership.identification.identify`).
 
 Every function takes plain data (simulation results, dicts of arrays) and writes
 PNG files; nothing here computes an estimate.
@@ -16,7 +18,7 @@ import os
 import numpy as np
 
 __all__ = ["paper_figures", "fig4_tracking", "fig5_parameters", "fig6_falsifications",
-           "sets_projections", "payload_figure", "compare_figure"]
+           "sets_projections", "payload_figure", "compare_figure", "identify_figures"]
 
 _COLOURS = {"ideal": "tab:blue", "20 Hz": "tab:orange", "5 Hz": "tab:green"}
 _PARAM_NAMES = [r"$\theta_1$ (kg m$^2$)", r"$\theta_2$ (kg m$^2$)", r"$\theta_3$ (kg m$^2$)",
@@ -496,3 +498,57 @@ def compare_figure(summary, path):
     else:
         fig.tight_layout()
     return _save(fig, path)
+
+
+_BAND_COLOURS = {"ellipsoid": "tab:orange", "parallelotope": "tab:green", "validated": "tab:purple",
+                 "polytope": "tab:red"}
+
+
+def identify_figures(result, out, max_joints=32):
+    """One figure per joint: the held-out measured torque against each estimator's guaranteed band.
+
+    The band of a recursive estimator is drawn over every held-out sample; the
+    exact set's (``"polytope"``, computed on a subsample of rows) as error bars.
+
+    Parameters
+    ----------
+    result : setmembership.identification.IdentificationResult
+    out : str or path
+        Directory (exists).
+    max_joints : int
+        Figures for the first this many joints at most.
+
+    Returns
+    -------
+    list of str
+        File names written (``joint<j>.png``).
+    """
+    plt = _plt()
+    test = result.test
+    d = test.n_dof
+    files = []
+    for j in range(min(d, int(max_joints))):
+        fig, ax = plt.subplots(figsize=(8, 3.6))
+        t = test.t
+        ax.plot(t, test.y[j::d], color="black", lw=0.8, label="measured (filtered)", zorder=5)
+        for name, p in result.predictions.items():
+            mask = p.rows % d == j
+            if not mask.any():
+                continue
+            tt = t[p.rows[mask] // d]
+            lo = p.lower[mask] - p.bound[mask]
+            hi = p.upper[mask] + p.bound[mask]
+            colour = _BAND_COLOURS.get(name, None)
+            if name == "polytope":
+                mid = 0.5 * (lo + hi)
+                ax.errorbar(tt, mid, yerr=0.5 * (hi - lo), fmt="none", ecolor=colour, elinewidth=1.2, capsize=2,
+                            label="exact set", zorder=6)
+            else:
+                ax.fill_between(tt, lo, hi, color=colour, alpha=0.25, lw=0, label=name)
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel(f"tau{j + 1} (N m)")
+        ax.set_title(f"joint {j + 1}: held-out torque and guaranteed bands (bound {result.margin:g} s*)")
+        ax.legend(loc="upper right", fontsize=7, ncol=3)
+        fig.tight_layout()
+        files.append(_save(fig, os.path.join(out, f"joint{j + 1}.png")))
+    return files

@@ -13,7 +13,7 @@ optional ``pin`` package (extra ``robots``); it is imported on first access of
 """
 
 from .arx import ARXModel, arx_record_into, arx_regressor_into, arx_simulate_into
-from .base import OK, SINGULAR_INERTIA, LinearInParameterPlant, MechanicalPlant, stack_measurements
+from .base import OK, SINGULAR_INERTIA, LinearInParameterPlant, MechanicalPlant, parameter_names, stack_measurements
 from .single_link import (
     SingleLink,
     single_link_forward_dynamics_into,
@@ -36,6 +36,7 @@ __all__ = [
     "LinearInParameterPlant",
     "MechanicalPlant",
     "stack_measurements",
+    "parameter_names",
     "OK",
     "SINGULAR_INERTIA",
     # two-link arm

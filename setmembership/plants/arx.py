@@ -155,6 +155,8 @@ class ARXModel:
     n_lag : int
         ``max(na, delay + nb - 1)``: the first sample index whose regressor
         uses only measured data (default ``start`` of :meth:`record`).
+    parameter_names : tuple of str
+        ``("a1", ..., "a<na>", "b1", ..., "b<nb>")``.
     """
 
     n_outputs = 1
@@ -167,6 +169,7 @@ class ARXModel:
             raise ValueError("na + nb must be >= 1")
         self.n_params = self.na + self.nb
         self.n_lag = max(self.na, self.delay + self.nb - 1)
+        self.parameter_names = tuple(f"a{i + 1}" for i in range(self.na)) + tuple(f"b{i + 1}" for i in range(self.nb))
 
     def __repr__(self):
         return f"ARXModel(na={self.na}, nb={self.nb}, delay={self.delay})"

@@ -54,6 +54,7 @@ __all__ = [
     "LinearInParameterPlant",
     "MechanicalPlant",
     "stack_measurements",
+    "parameter_names",
 ]
 
 #: Kernel status: the output was written.
@@ -124,6 +125,36 @@ class MechanicalPlant(LinearInParameterPlant, Protocol):
 
     def forward_dynamics(self, theta, q, qd, tau):  # pragma: no cover - protocol
         ...
+
+
+def parameter_names(plant):
+    """The names of the entries of ``theta`` of ``plant``, for reports.
+
+    Every plant of the library has a ``parameter_names`` attribute (a tuple of
+    ``n_params`` strings); the protocol does not require it, so a user's plant
+    without one gets ``("theta1", ..., "theta<n>")``.
+
+    Parameters
+    ----------
+    plant : LinearInParameterPlant
+
+    Returns
+    -------
+    tuple of str, length ``plant.n_params``
+
+    Raises
+    ------
+    ValueError
+        The plant's ``parameter_names`` does not have ``n_params`` entries.
+    """
+    n = int(plant.n_params)
+    names = getattr(plant, "parameter_names", None)
+    if names is None:
+        return tuple(f"theta{i + 1}" for i in range(n))
+    names = tuple(str(x) for x in names)
+    if len(names) != n:
+        raise ValueError(f"plant.parameter_names has {len(names)} entries; expected n_params = {n}")
+    return names
 
 
 def stack_measurements(plant, samples):

@@ -122,11 +122,15 @@ class SingleLink(MechanicalPlantMethods):
         1.
     n_dof : int
         1.
+    parameter_names : tuple of str
+        ``("J", "b", "fc", "mgl")``: inertia, viscous and Coulomb friction, gravity torque amplitude.
     """
 
     n_params = 4
     n_outputs = 1
     n_dof = 1
+    #: Names of the entries of ``theta``.
+    parameter_names = ("J", "b", "fc", "mgl")
     _regressor_stack = staticmethod(single_link_regressor_stack_into)
 
     def __repr__(self):

@@ -314,6 +314,8 @@ class TwoLinkArm(MechanicalPlantMethods):
         2 (one strip per joint and sample).
     n_dof : int
         2.
+    parameter_names : tuple of str
+        ``("theta1", "theta2", "theta3", "theta4")``.
     LIGHT_LOAD : ndarray, shape (4,)
         ``theta_from_physical(me=2, Ie=0.25)`` = ``[3.34, 0.97, 1.0392..., 0.6]``
         (read-only).
@@ -325,6 +327,8 @@ class TwoLinkArm(MechanicalPlantMethods):
     n_params = 4
     n_outputs = 2
     n_dof = 2
+    #: Names of the entries of ``theta`` (the lumped parameters of the module docstring).
+    parameter_names = ("theta1", "theta2", "theta3", "theta4")
 
     theta_from_physical = staticmethod(theta_from_physical)
     _regressor_stack = staticmethod(regressor_stack_into)

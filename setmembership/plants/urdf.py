@@ -48,7 +48,7 @@ except ImportError as exc:  # pragma: no cover - depends on the environment
         "setmembership.plants.urdf needs Pinocchio: pip install pin (or setmembership[robots])"
     ) from exc
 
-__all__ = ["URDFArm", "EXAMPLE_ROBOTS"]
+__all__ = ["URDFArm", "EXAMPLE_ROBOTS", "FRICTION_TERMS"]
 
 #: Robots of ``example-robot-data`` known to :meth:`URDFArm.from_example`: name ->
 #: (URDF path inside the package's ``robots`` folder, joints locked at 0).
@@ -58,6 +58,25 @@ EXAMPLE_ROBOTS = {
     "panda": ("panda_description/urdf/panda.urdf", ("panda_finger_joint1", "panda_finger_joint2")),
     "z1": ("z1_description/urdf/z1.urdf", ()),
 }
+
+
+#: The friction terms :class:`URDFArm` can append, in column order.
+FRICTION_TERMS = ("viscous", "coulomb", "offset")
+
+#: Pinocchio's standard parameters of one body, in its order (names of the base parameters).
+_STANDARD_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+
+
+def _friction_terms(friction):
+    if friction is None or friction is False:
+        return ()
+    if isinstance(friction, str):
+        friction = (friction,)
+    terms = tuple(friction)
+    bad = [f for f in terms if f not in FRICTION_TERMS]
+    if bad or len(set(terms)) != len(terms):
+        raise ValueError(f"friction must be a subset of {FRICTION_TERMS} without repeats, got {friction!r}")
+    return tuple(f for f in FRICTION_TERMS if f in terms)
 
 
 def _example_urdf(relpath):
@@ -98,17 +117,36 @@ class URDFArm:
         ``config.BASE_PARAMETER_RTOL``).
     seed : int, optional
         Seed of the random states (the reduction is deterministic).
+    friction : sequence of str, optional
+        Friction terms per joint appended to the regressor, any of
+        ``("viscous", "coulomb", "offset")`` (see the module docstring).
+    armature : bool, optional
+        Append a rotor-inertia column per joint (``qdd_j`` on row ``j``).
+    coulomb_dead_band : float, optional
+        Velocity below which the Coulomb column is 0 (default
+        ``config.COULOMB_DEAD_BAND``).
 
     Attributes
     ----------
     n_params : int
-        Number of base parameters ``r`` (or ``10 n_bodies`` without reduction).
+        Number of base parameters ``r`` (or ``10 n_bodies`` without reduction)
+        plus ``n_dof`` per friction term and for the armature.
+    n_base : int
+        Number of rigid-body (base) parameters ``r``; they come first in ``theta``.
     n_outputs, n_dof : int
         ``model.nv``.
     nq : int
         Length of ``q`` (``model.nq``; differs from ``nv`` for continuous joints).
     theta : ndarray, shape (n_params,)
-        The base parameters of ``model``.
+        The base parameters of ``model``, then the nominal armature and friction values.
+    friction : tuple of str
+        The friction terms, in column order.
+    armature : bool
+    parameter_names : tuple of str
+        One name per entry of ``theta``: ``"<joint>.<p>"`` for a base parameter
+        (``p`` one of Pinocchio's ``m, mcx, mcy, mcz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz`` of
+        the body moved by ``<joint>``; a trailing ``+`` when dependent standard
+        parameters are lumped into it), ``"<kind>.<joint>"`` for the others.
     base_columns : ndarray of int, shape (r,)
         Columns of Pinocchio's regressor kept as the base regressor.
     dependent_columns : ndarray of int
@@ -117,7 +155,14 @@ class URDFArm:
         ``theta = pi[base_columns] + K pi[dependent_columns]``.
     """
 
-    def __init__(self, model, *, gravity=None, reduce=True, n_samples=60, rank_rtol=None, seed=0):
+    def __init__(self, model, *, gravity=None, reduce=True, n_samples=60, rank_rtol=None, seed=0,
+                 friction=(), armature=False, coulomb_dead_band=None):
+        self.friction = _friction_terms(friction)
+        self.armature = bool(armature)
+        band = config.COULOMB_DEAD_BAND if coulomb_dead_band is None else coulomb_dead_band
+        self.coulomb_dead_band = float(as_float_array(band, "coulomb_dead_band", ndim=0))
+        if not (self.coulomb_dead_band >= 0 and np.isfinite(self.coulomb_dead_band)):
+            raise ValueError(f"coulomb_dead_band must be finite and >= 0, got {self.coulomb_dead_band}")
         self.model = model.copy()
         if gravity is not None:
             grav = self.model.gravity
@@ -162,8 +207,11 @@ class URDFArm:
             self.dependent_columns = np.sort(perm[r:])
             Wb, Wd = W[:, self.base_columns], W[:, self.dependent_columns]
             self.K = np.linalg.lstsq(Wb, Wd, rcond=None)[0] if Wd.shape[1] else np.zeros((r, 0))
-        self.n_params = int(self.base_columns.shape[0])
-        self.theta = self.base_parameters(self.full_theta)
+        self.n_base = int(self.base_columns.shape[0])
+        self._extra = (("armature",) if self.armature else ()) + self.friction
+        self.n_params = self.n_base + self.n_dof * len(self._extra)
+        self.theta = np.concatenate([self.base_parameters(self.full_theta), self._nominal_extra(self.model)])
+        self.parameter_names = self._names()
         self._true_models = {}  # theta bytes -> (model, data) whose aba is the true dynamics
         self._register(self.theta, self.model)
 
@@ -219,7 +267,24 @@ class URDFArm:
         return cls(model, **kwargs)
 
     def __repr__(self):
-        return f"URDFArm(name={self.model.name!r}, n_dof={self.n_dof}, n_params={self.n_params})"
+        extra = "".join(f", {k}" for k in self._extra)
+        return f"URDFArm(name={self.model.name!r}, n_dof={self.n_dof}, n_params={self.n_params}{extra})"
+
+    def _nominal_extra(self, model):
+        values = {"armature": model.armature, "viscous": model.damping, "coulomb": model.friction,
+                  "offset": np.zeros(self.n_dof)}
+        return np.concatenate([np.asarray(values[k], float).reshape(-1)[: self.n_dof] for k in self._extra]
+                              + [np.zeros(0)])
+
+    def _names(self):
+        joints = [str(self.model.names[i]) for i in range(1, self.model.njoints)]
+        lumped = np.abs(self.K).max(axis=1) > 0 if self.K.shape[1] else np.zeros(self.n_base, bool)
+        names = [f"{joints[c // 10]}.{_STANDARD_NAMES[c % 10]}" + ("+" if lumped[i] else "")
+                 for i, c in enumerate(self.base_columns)]
+        dof_names = joints if len(joints) == self.n_dof else [f"dof{j + 1}" for j in range(self.n_dof)]
+        for kind in self._extra:
+            names += [f"{kind}.{j}" for j in dof_names]
+        return tuple(names)
 
     # -- parameters ---------------------------------------------------------
 
@@ -240,7 +305,11 @@ class URDFArm:
         return pi[self.base_columns] + self.K @ pi[self.dependent_columns]
 
     def _register(self, theta, model):
-        self._true_models[np.asarray(theta, dtype=float).tobytes()] = (model, model.createData())
+        theta = np.asarray(theta, dtype=float)
+        if self.armature:  # the model's own armature is this parameter's (aba, rnea and crba use it)
+            model = model.copy()
+            model.armature = theta[self.n_base:self.n_base + self.n_dof].copy()
+        self._true_models[theta.tobytes()] = (model, model.createData())
 
     def payload_theta(self, mass, com=(0.0, 0.0, 0.0), inertia=None):
         """Base parameters of the arm carrying a rigid payload on its last body.
@@ -277,9 +346,52 @@ class URDFArm:
         model.inertias[last] = model.inertias[last] + _pin.Inertia(mass, com, 0.5 * (I + I.T))
         full = np.concatenate([np.asarray(model.inertias[i].toDynamicParameters(), float)
                                for i in range(1, model.njoints)])
-        theta = self.base_parameters(full)
+        theta = np.concatenate([self.base_parameters(full), self.theta[self.n_base:]])
         self._register(theta, model)
         return theta
+
+    def theta_with(self, theta=None, **terms):
+        """A parameter with its armature or friction entries replaced, registered for :meth:`dynamics_function`.
+
+        Parameters
+        ----------
+        theta : array_like, shape (n_params,), optional
+            The parameter to start from (default :attr:`theta`); it must be the
+            URDF's or one of :meth:`payload_theta` in its base part, so that
+            its rigid-body model is known.
+        **terms : array_like, shape (n_dof,) or float
+            New values by kind: ``armature=``, ``viscous=``, ``coulomb=``,
+            ``offset=`` (each one of this arm's terms).
+
+        Returns
+        -------
+        ndarray, shape (n_params,)
+        """
+        th = self.theta.copy() if theta is None else as_vector(theta, "theta", self.n_params).copy()
+        entry = self._model_of(th)
+        if entry is None:
+            raise ValueError("theta must be the URDF's parameter or one of payload_theta (its model is unknown)")
+        for kind, value in terms.items():
+            if kind not in self._extra:
+                raise ValueError(f"{kind} is not a term of this arm (its terms: {self._extra})")
+            v = np.broadcast_to(as_float_array(value, kind), (self.n_dof,))
+            if not np.isfinite(v).all():
+                raise ValueError(f"{kind} must be finite")
+            i = self.n_base + self.n_dof * self._extra.index(kind)
+            th[i:i + self.n_dof] = v
+        self._register(th, entry[0])
+        return th
+
+    def _model_of(self, theta):
+        """The registered (model, data) whose base part equals that of ``theta`` (extras ignored), or None."""
+        entry = self._true_models.get(np.asarray(theta, dtype=float).tobytes())
+        if entry is not None:
+            return entry
+        base = np.asarray(theta, dtype=float)[: self.n_base]
+        for key, val in self._true_models.items():
+            if np.array_equal(np.frombuffer(key)[: self.n_base], base):
+                return val
+        return None
 
     def with_payload(self, mass, com=(0.0, 0.0, 0.0), inertia=None):
         """This arm carrying a payload (see :meth:`payload_theta`): same base parameters, loaded model.
@@ -358,7 +470,29 @@ class URDFArm:
             return lambda q, qd, tau: self.forward_dynamics(th, q, qd, tau)
         model, data = entry
         aba = _pin.aba
-        return lambda q, qd, tau: aba(model, data, q, qd, tau)
+        if not self.friction:
+            return lambda q, qd, tau: aba(model, data, q, qd, tau)
+        th = np.asarray(theta, dtype=float).copy()
+        friction = self.friction_torque
+        return lambda q, qd, tau: aba(model, data, q, qd, np.asarray(tau) - friction(th, qd))
+
+    def friction_torque(self, theta, qd):
+        """The friction part of the torque, ``f_v qd + f_c sgn_eps(qd) + tau_0``, shape (n_dof,) (no input checks)."""
+        qd = np.asarray(qd, dtype=float)
+        out = np.zeros(self.n_dof)
+        for k, kind in enumerate(self._extra):
+            if kind == "armature":
+                continue
+            p = theta[self.n_base + k * self.n_dof: self.n_base + (k + 1) * self.n_dof]
+            out += p * self._friction_column(kind, qd)
+        return out
+
+    def _friction_column(self, kind, qd):
+        if kind == "viscous":
+            return qd
+        if kind == "coulomb":
+            return np.where(np.abs(qd) > self.coulomb_dead_band, np.sign(qd), 0.0)
+        return np.ones_like(qd)  # offset
 
 
     def _state(self, q, qd):
@@ -371,8 +505,23 @@ class URDFArm:
         return np.array(_pin.computeJointTorqueRegressor(self.model, self.data, q, qd, qdd))
 
     def regressor(self, q, qd, qdd):
-        """Base regressor ``Y(q, qd, qdd)`` (shape (n_dof, n_params)) with ``Y theta = tau``."""
-        return np.ascontiguousarray(self.full_regressor(q, qd, qdd)[:, self.base_columns])
+        """Base regressor ``Y(q, qd, qdd)`` (shape (n_dof, n_params)) with ``Y theta = tau``.
+
+        The base columns, then ``diag(qdd)`` (armature), ``diag(qd)`` (viscous),
+        ``diag(sgn_eps(qd))`` (Coulomb), the identity (offset), as configured.
+        """
+        q, qd = self._state(q, qd)
+        qdd = as_vector(qdd, "qdd", self.n_dof)
+        W = np.array(_pin.computeJointTorqueRegressor(self.model, self.data, q, qd, qdd))
+        if not self._extra:
+            return np.ascontiguousarray(W[:, self.base_columns])
+        out = np.zeros((self.n_dof, self.n_params))
+        out[:, : self.n_base] = W[:, self.base_columns]
+        idx = np.arange(self.n_dof)
+        for k, kind in enumerate(self._extra):
+            col = qdd if kind == "armature" else self._friction_column(kind, qd)
+            out[idx, self.n_base + k * self.n_dof + idx] = col
+        return out
 
     def inverse_dynamics(self, theta, q, qd, qdd):
         """Torque ``tau = Y(q, qd, qdd) theta``, shape (n_dof,)."""
