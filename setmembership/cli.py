@@ -14,7 +14,11 @@ Sub-commands:
   (:func:`setmembership.compare.compare_drift`);
 * ``setmembership robot [ur5|panda|...] [--out DIR] [--t-final S] [--lp-t-final S]``
   -- the paper's load-switching experiment on a robot arm from its URDF
-  (needs the extra ``robots``; :func:`setmembership.robot.run_robot`).
+  (needs the extra ``robots``; :func:`setmembership.robot.run_robot`);
+* ``setmembership identify LOG [--robot ur5|panda|PATH.urdf] [--friction ...]
+  [--cutoff HZ] [--split F] [--margin M] [--estimators ...] [--out DIR]`` --
+  bounded-error identification from a measured log (NPZ or CSV) with guaranteed
+  torque bands on its held-out part (:func:`setmembership.identification.identify`).
 
 ``python -m setmembership`` is the same tool.
 
@@ -238,6 +242,46 @@ def _drift(text):
     return v
 
 
+def _fraction(text):
+    v = _noise(text)
+    if not v < 1:
+        raise argparse.ArgumentTypeError(f"must be in (0, 1), got {text}")
+    return v
+
+
+def _log_file(text):
+    if not os.path.isfile(text):
+        raise argparse.ArgumentTypeError(f"no such file: {text}")
+    if os.path.splitext(text)[1].lower() not in (".npz", ".csv"):
+        raise argparse.ArgumentTypeError(f"expected a .npz or .csv log, got {text}")
+    return text
+
+
+def _robot_spec(text):
+    if text in ("ur5", "ur10", "panda", "z1"):
+        return text
+    if text.lower().endswith(".urdf"):
+        if not os.path.isfile(text):
+            raise argparse.ArgumentTypeError(f"no such URDF file: {text}")
+        return text
+    raise argparse.ArgumentTypeError(f"expected ur5, ur10, panda, z1 or a path to a .urdf file, got {text!r}")
+
+
+def _choices_list(allowed, allow_none=False):
+    def parse(text):
+        if allow_none and text == "none":
+            return ()
+        items = tuple(x.strip() for x in text.split(",") if x.strip())
+        bad = [x for x in items if x not in allowed]
+        if not items or bad or len(set(items)) != len(items):
+            extra = " or none" if allow_none else ""
+            raise argparse.ArgumentTypeError(f"expected a comma-separated subset of {','.join(allowed)}{extra}, "
+                                             f"got {text!r}")
+        return items
+
+    return parse
+
+
 def _check_compare(parser, args):
     """The combinations of compare's options that do not go together (reported before any work)."""
     if args.drift is None:
@@ -289,7 +333,7 @@ def build_parser():
         description="Set-membership estimation: reproduce the unfalsified adaptive control paper, "
                     "compare ellipsoid and polytope estimators, run the experiment on a robot arm.")
     parser.add_argument("--version", action="version", version=_version())
-    sub = parser.add_subparsers(dest="command", metavar="{reproduce,compare,robot}", parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", metavar="{reproduce,compare,robot,identify}", parser_class=_Parser)
     sub.required = True
 
     out_help = ("output directory (default: ./{}); created with its parents; an existing one is replaced "
@@ -358,7 +402,83 @@ def build_parser():
                      help="horizon of the validated and LP runs, s (default 1; their LPs grow with the data)")
     rob.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     rob.add_argument("--no-progress", action="store_true", help="no progress output")
+    _identify_parser(sub, out_help)
     return parser
+
+
+def _identify_parser(sub, out_help):
+    from . import config
+    from .identification import ESTIMATORS, OUTPUT_FILES as IDENTIFY_FILES
+
+    ide = sub.add_parser(
+        "identify", help="bounded-error identification from a measured log, guaranteed torque bands (extra 'robots')",
+        description="From a robot log (NPZ with arrays t, q, tau and optionally qd; or CSV with columns t, q1..qn, "
+                    "[qd1..qdn,] tau1..taun) to strips of the URDF arm's regressor (resampling, zero-phase "
+                    "low-pass, differentiation), the smallest noise bound the training part admits (an "
+                    "L-infinity fit), the estimators fed with margin times that bound, and their guaranteed "
+                    "torque intervals on the held-out part. Writes identify.json, report.md, widths.md and a "
+                    "figure per joint.")
+    ide.add_argument("log", type=_log_file, help="the log file (.npz or .csv)")
+    ide.add_argument("--robot", type=_robot_spec, default="panda",
+                     help="ur5, ur10, panda, z1 (example-robot-data) or a .urdf file (default panda)")
+    ide.add_argument("--friction", type=_choices_list(("viscous", "coulomb", "offset"), allow_none=True),
+                     default=("viscous", "coulomb", "offset"),
+                     help="friction terms per joint, comma-separated, or none (default viscous,coulomb,offset)")
+    ide.add_argument("--armature", action="store_true", help="a rotor-inertia parameter per joint")
+    ide.add_argument("--cutoff", type=_noise, default=config.IDENTIFY_CUTOFF_HZ,
+                     help=f"low-pass cut-off, Hz (default {config.IDENTIFY_CUTOFF_HZ:g})")
+    ide.add_argument("--split", type=_fraction, default=config.IDENTIFY_SPLIT,
+                     help=f"share of the log used for training, in (0, 1); the rest is held out "
+                          f"(default {config.IDENTIFY_SPLIT:g})")
+    ide.add_argument("--margin", type=_noise, default=config.IDENTIFY_MARGIN,
+                     help=f"noise bound as a multiple of the smallest consistent bound (default "
+                          f"{config.IDENTIFY_MARGIN:g})")
+    ide.add_argument("--estimators", type=_choices_list(ESTIMATORS), default=ESTIMATORS,
+                     help=f"comma-separated subset of {','.join(ESTIMATORS)} (default all; polytope is the exact set)")
+    ide.add_argument("--exact-rows", type=_int, default=config.IDENTIFY_EXACT_ROWS,
+                     help=f"held-out rows the exact set is predicted on, about (two LPs each; default "
+                          f"{config.IDENTIFY_EXACT_ROWS})")
+    ide.add_argument("--out", default="identify_results", type=_out_dir(IDENTIFY_FILES),
+                     help=out_help.format("identify_results"))
+    ide.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    ide.add_argument("--no-progress", action="store_true", help="no progress output")
+
+
+def _identify(args, say):
+    try:
+        from .plants.urdf import URDFArm
+    except ImportError as exc:
+        print(f"{_PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    from .identification import identify, load_log, write_outputs
+
+    if args.exact_rows < 0:
+        print(f"{_PROG}: error: --exact-rows must be >= 0, got {args.exact_rows}", file=sys.stderr)
+        return 2
+    replacing = os.path.isdir(args.out)
+    try:
+        kw = dict(friction=args.friction, armature=args.armature)
+        arm = (URDFArm.from_urdf_file(args.robot, **kw) if args.robot.lower().endswith(".urdf")
+               else URDFArm.from_example(args.robot, **kw))
+        log = load_log(args.log, n_dof=arm.n_dof)
+        if not args.no_progress:
+            say(f"identify: {arm}, {log.t.size} samples")
+        with _CompileNotice(say):
+            result = identify(arm, log, cutoff=args.cutoff, split=args.split, margin=args.margin,
+                              estimators=args.estimators, exact_rows=args.exact_rows)
+    except (ValueError, ImportError) as exc:
+        print(f"{_PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    files = write_outputs(result, args.out, figures=not args.no_figures)
+    s = result.summary()
+    print(f"smallest consistent bound s* = {s['smallest_bound']['s']:.4g} x the joint scales; bound used "
+          f"{args.margin:g} s*; {s['n_train_strips']} training strips x {s['n_params']} parameters")
+    for name, row in s["widths"].items():
+        print(f"  {name}: median width {row['median_width_all']:.3g} N m, "
+              f"{row['ratio_median_all']:.3g} x the exact set's, coverage {row['coverage_all']:.3f}, "
+              f"inconsistent {s['fit'][name]['inconsistent']}")
+    print(f"wrote {', '.join(files)} to {args.out}" + (" (replacing the previous run)" if replacing else ""))
+    return 0
 
 
 def _robot(args, bar, say):
@@ -478,7 +598,7 @@ def main(argv=None):
         _check_compare(parser, args)
     label = args.command
     bar = None
-    if not args.no_progress and label != "robot":
+    if not args.no_progress and label not in ("robot", "identify"):
         rep = label == "reproduce"
         bar = ProgressBar(label, unit="s simulated" if rep else "trials", eta=not rep)
 
@@ -493,6 +613,8 @@ def main(argv=None):
             return _reproduce(args, bar, say)
         if args.command == "robot":
             return _robot(args, None if args.no_progress else True, say)
+        if args.command == "identify":
+            return _identify(args, say)
         return _compare(args, bar, say)
     except (OutputDirError, OSError) as exc:  # e.g. the directory changed while computing, disk full
         if bar is not None:

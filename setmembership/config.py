@@ -283,7 +283,7 @@ COULOMB_DEAD_BAND = 1e-3
 #: cut-off), the rate after decimation (in multiples of the cut-off).
 IDENTIFY_CUTOFF_HZ = 10.0
 IDENTIFY_FILTER_ORDER = 4
-IDENTIFY_EDGE_PERIODS = 2.0
+IDENTIFY_EDGE_PERIODS = 3.0
 IDENTIFY_RATE_PER_CUTOFF = 10.0
 
 #: ``identify``: the noise bound used is this margin times the smallest consistent

@@ -427,13 +427,17 @@ def synthetic_log(arm=None, robot="panda", duration=21.0, rate=1000.0, seed=0, *
         err = fs * np.exp(-(qd / vs) ** 2) * np.sign(qd) + rip * np.sin(6.0 * q)
         return np.concatenate([qd, f_true(q, qd, tau - err)])
 
+    import pinocchio as pin
+
     kp, kd = 400.0, 40.0
+    model, data = arm.model, arm.model.createData()  # the URDF's nominal model: the feed-forward
     x = np.concatenate(ref(0.0)[:2])
     Q, QD, TAU = np.empty((t.size, d)), np.empty((t.size, d)), np.empty((t.size, d))
     for k in range(t.size):
         qr, qdr, qddr = ref(t[k])
         q, qd = x[:d], x[d:]
-        tau = arm.inverse_dynamics(nominal, qr, qdr, qddr + kp * (qr - q) + kd * (qdr - qd))
+        tau = (pin.rnea(model, data, qr, qdr, qddr + kp * (qr - q) + kd * (qdr - qd))
+               + arm.friction_torque(nominal, qdr))
         Q[k], QD[k], TAU[k] = q, qd, tau
         if k + 1 == t.size:
             break
@@ -660,7 +664,7 @@ def log_to_strips(plant, log, cutoff=config.IDENTIFY_CUTOFF_HZ, *, order=config.
         return np.column_stack([np.interp(grid, t, a[:, j]) for j in range(a.shape[1])])
 
     sos = butter(order, cutoff, fs=1.0 / dt, output="sos")
-    n_edge = int(math.ceil((config.IDENTIFY_EDGE_PERIODS / cutoff if edge is None else float(edge)) / dt))
+    n_edge = int(math.ceil((config.IDENTIFY_EDGE_PERIODS / cutoff if edge is None else float(edge)) / dt - 1e-9))
     if 2 * n_edge + 3 * order + 2 >= grid.size:
         raise ValueError(f"the log ({t[-1] - t[0]:g} s) is too short for cutoff {cutoff:g} Hz "
                          f"(the filter edges take {2 * n_edge * dt:g} s)")
