@@ -1169,6 +1169,10 @@ def identify(plant, log, *, cutoff=config.IDENTIFY_CUTOFF_HZ, split=config.IDENT
 def render_report(result):
     """The Markdown report of an :class:`IdentificationResult` (and the widths table as its last section).
 
+    Parameters
+    ----------
+    result : IdentificationResult
+
     Returns
     -------
     report, widths : str
@@ -1208,7 +1212,16 @@ def render_report(result):
 
 
 def render_widths(result):
-    """The table of median interval widths per joint, their ratio to the exact set's and the coverage (Markdown)."""
+    """The table of median interval widths per joint, their ratio to the exact set's and the coverage (Markdown).
+
+    Parameters
+    ----------
+    result : IdentificationResult
+
+    Returns
+    -------
+    str
+    """
     tab = result.width_table()
     d = result.test.n_dof
     head = "| estimator | " + " | ".join(f"joint {j + 1}" for j in range(d)) + " | all |"

@@ -477,7 +477,19 @@ class URDFArm:
         return lambda q, qd, tau: aba(model, data, q, qd, np.asarray(tau) - friction(th, qd))
 
     def friction_torque(self, theta, qd):
-        """The friction part of the torque, ``f_v qd + f_c sgn_eps(qd) + tau_0``, shape (n_dof,) (no input checks)."""
+        """The friction part of the torque, ``f_v qd + f_c sgn_eps(qd) + tau_0``, shape (n_dof,) (no input checks).
+
+        Parameters
+        ----------
+        theta : ndarray, shape (n_params,)
+            Its friction entries are used.
+        qd : ndarray, shape (n_dof,)
+            Joint velocities.
+
+        Returns
+        -------
+        ndarray, shape (n_dof,)
+        """
         qd = np.asarray(qd, dtype=float)
         out = np.zeros(self.n_dof)
         for k, kind in enumerate(self._extra):

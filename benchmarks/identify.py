@@ -1,0 +1,62 @@
+"""Identification from a robot log, end to end: time per stage, smallest bound, widths against the exact set.
+
+A 21 s log of the Panda (7 joints, 43 base + 21 friction parameters) from
+:func:`setmembership.identification.synthetic_log` (model error, noise,
+quantisation, irregular sampling), about 10k training strips. Prints:
+
+* the time of each stage of :func:`setmembership.identification.identify`
+  (log to strips, the smallest bound LP, each estimator's training updates and
+  held-out predictions); the exact set's interval on a subsample of held-out
+  rows (two LPs over all strips per row);
+* the smallest bound and whether any estimator reports INCONSISTENT at
+  ``--margin`` (default 1.05) times it;
+* per estimator: median interval width and its median ratio to the exact set's,
+  coverage of the held-out torques.
+
+Run from the repository root: ``python benchmarks/identify.py [--exact-rows 28]``
+(the first run also compiles the numba kernels; the figures are those of a
+warm cache when ``--warm`` repeats the run).
+"""
+
+import argparse
+import time
+
+import numpy as np
+
+from setmembership.identification import identify, render_widths, synthetic_log
+from setmembership.plants.urdf import URDFArm
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=21.0)
+    ap.add_argument("--exact-rows", type=int, default=28)
+    ap.add_argument("--margin", type=float, default=1.05)
+    ap.add_argument("--warm", action="store_true", help="run identify twice, report the second")
+    args = ap.parse_args()
+    arm = URDFArm.from_example("panda", friction=("viscous", "coulomb", "offset"))
+    t0 = time.perf_counter()
+    log = synthetic_log(arm, duration=args.duration, seed=0)
+    print(f"synthetic log: {log.t.size} samples, dt {1e3 * np.diff(log.t).min():.2f}-{1e3 * np.diff(log.t).max():.2f} ms, "
+          f"generated in {time.perf_counter() - t0:.1f} s")
+    for rep in range(2 if args.warm else 1):
+        t0 = time.perf_counter()
+        res = identify(arm, log, margin=args.margin, exact_rows=args.exact_rows)
+        total = time.perf_counter() - t0
+    s = res.summary()
+    print(f"{s['n_train_strips']} training strips x {s['n_params']} parameters, {s['n_test_strips']} held-out strips")
+    sb = s["smallest_bound"]
+    print(f"smallest bound s* = {sb['s']:.4g} x per-joint LS residual std ({sb['wall_s']:.1f} s); at {args.margin:g} s*: "
+          + ", ".join(f"{k} {v['inconsistent']} inconsistent" for k, v in s["fit"].items()))
+    print(f"identify end to end: {total:.1f} s")
+    for k, v in s["timings_s"].items():
+        print(f"  {k:24s} {v:8.3f} s")
+    print(f"exact interval: {s['prediction_wall_s']['polytope'] / max(1, s['prediction_rows']['polytope']):.2f} s per row "
+          f"({s['prediction_rows']['polytope']} rows)")
+    for k, v in s["fit"].items():
+        print(f"  {k:14s} {v['us_per_strip']:8.1f} us per strip")
+    print(render_widths(res))
+
+
+if __name__ == "__main__":
+    main()
