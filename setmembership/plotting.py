@@ -531,7 +531,8 @@ def identify_figures(result, out, max_joints=32):
         fig, ax = plt.subplots(figsize=(8, 3.6))
         t = test.t
         ax.plot(t, test.y[j::d], color="black", lw=0.8, label="measured (filtered)", zorder=5)
-        for name, p in result.predictions.items():
+        order = sorted(result.predictions.items(), key=lambda kv: -float(np.median(kv[1].width)))  # widest first
+        for k, (name, p) in enumerate(order):
             mask = p.rows % d == j
             if not mask.any():
                 continue
@@ -543,8 +544,11 @@ def identify_figures(result, out, max_joints=32):
                 mid = 0.5 * (lo + hi)
                 ax.errorbar(tt, mid, yerr=0.5 * (hi - lo), fmt="none", ecolor=colour, elinewidth=1.2, capsize=2,
                             label="exact set", zorder=6)
-            else:
-                ax.fill_between(tt, lo, hi, color=colour, alpha=0.25, lw=0, label=name)
+            else:  # outlines (dashed for the later ones: the validated estimator's band is its ellipsoid's)
+                ax.fill_between(tt, lo, hi, color=colour, alpha=0.12, lw=0)
+                style = "-" if k == 0 else (0, (4, 2 + k))
+                ax.plot(tt, lo, color=colour, lw=0.9, ls=style, label=name)
+                ax.plot(tt, hi, color=colour, lw=0.9, ls=style)
         ax.set_xlabel("t (s)")
         ax.set_ylabel(f"tau{j + 1} (N m)")
         ax.set_title(f"joint {j + 1}: held-out torque and guaranteed bands (bound {result.margin:g} s*)")

@@ -524,6 +524,10 @@ class URDFArm:
         """
         q, qd = self._state(q, qd)
         qdd = as_vector(qdd, "qdd", self.n_dof)
+        return self._regressor(q, qd, qdd)
+
+    def _regressor(self, q, qd, qdd):
+        """:meth:`regressor` without input checks (float64 vectors of the right lengths)."""
         W = np.array(_pin.computeJointTorqueRegressor(self.model, self.data, q, qd, qdd))
         if not self._extra:
             return np.ascontiguousarray(W[:, self.base_columns])
@@ -591,5 +595,5 @@ class URDFArm:
         tau = as_matrix(tau, "tau", (n, self.n_dof))
         Phi = np.empty((n * self.n_dof, self.n_params))
         for k in range(n):
-            Phi[k * self.n_dof : (k + 1) * self.n_dof] = self.regressor(q[k], qd[k], qdd[k])
+            Phi[k * self.n_dof : (k + 1) * self.n_dof] = self._regressor(q[k], qd[k], qdd[k])
         return Phi, tau.reshape(-1).copy()
