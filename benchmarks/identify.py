@@ -32,6 +32,7 @@ def main():
     ap.add_argument("--duration", type=float, default=21.0)
     ap.add_argument("--exact-rows", type=int, default=28)
     ap.add_argument("--margin", type=float, default=1.05)
+    ap.add_argument("--passes", type=int, default=1, help="passes of the recursive estimators")
     ap.add_argument("--warm", action="store_true", help="run identify twice, report the second")
     args = ap.parse_args()
     arm = URDFArm.from_example("panda", friction=("viscous", "coulomb", "offset"))
@@ -41,7 +42,7 @@ def main():
           f"generated in {time.perf_counter() - t0:.1f} s")
     for rep in range(2 if args.warm else 1):
         t0 = time.perf_counter()
-        res = identify(arm, log, margin=args.margin, exact_rows=args.exact_rows)
+        res = identify(arm, log, margin=args.margin, exact_rows=args.exact_rows, passes=args.passes)
         total = time.perf_counter() - t0
     s = res.summary()
     print(f"{s['n_train_strips']} training strips x {s['n_params']} parameters, {s['n_test_strips']} held-out strips")

@@ -435,6 +435,9 @@ def _identify_parser(sub, out_help):
                           f"{config.IDENTIFY_MARGIN:g})")
     ide.add_argument("--estimators", type=_choices_list(ESTIMATORS), default=ESTIMATORS,
                      help=f"comma-separated subset of {','.join(ESTIMATORS)} (default all; polytope is the exact set)")
+    ide.add_argument("--passes", type=_positive_int, default=1,
+                     help="passes of the ellipsoid and the parallelotope over the training strips, >= 1 (later "
+                          "passes in a random order tighten them; default 1)")
     ide.add_argument("--exact-rows", type=_int, default=config.IDENTIFY_EXACT_ROWS,
                      help=f"held-out rows the exact set is predicted on, about (two LPs each; default "
                           f"{config.IDENTIFY_EXACT_ROWS})")
@@ -465,7 +468,7 @@ def _identify(args, say):
             say(f"identify: {arm}, {log.t.size} samples")
         with _CompileNotice(say):
             result = identify(arm, log, cutoff=args.cutoff, split=args.split, margin=args.margin,
-                              estimators=args.estimators, exact_rows=args.exact_rows)
+                              estimators=args.estimators, exact_rows=args.exact_rows, passes=args.passes)
     except (ValueError, ImportError) as exc:
         print(f"{_PROG}: error: {exc}", file=sys.stderr)
         return 2

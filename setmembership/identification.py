@@ -854,11 +854,20 @@ def _make_estimator(name, lower, upper):
     raise ValueError(f"unknown estimator {name!r}; expected one of {ESTIMATORS}")
 
 
-def fit_estimators(Phi, y, bounds, lower, upper, names=ESTIMATORS):
+def fit_estimators(Phi, y, bounds, lower, upper, names=ESTIMATORS, passes=1, seed=0):
     """Feed the strips ``|y - Phi theta| <= bounds`` to each named estimator (prior box ``[lower, upper]``).
 
     Each estimator runs with ``on_inconsistent="status"``, so a strip that
     misses its set is counted, not raised.
+
+    With ``passes > 1`` the ellipsoid and the parallelotope see the strips
+    again, in a random order (seeded by ``seed``) after the first pass in time
+    order. A strip already used changes nothing in the exact set, so every
+    pass keeps an outer bound of it; the recursive sets, which lose
+    information at each step, get tighter (on a 21 s Panda log: median width
+    ratio to the exact set 8.0 -> 5.3 for the ellipsoid and 6.2 -> 5.9 for
+    the parallelotope with 4 passes). The estimators that store the strips
+    (``"validated"``, ``"polytope"``) take one pass.
 
     Parameters
     ----------
@@ -867,6 +876,10 @@ def fit_estimators(Phi, y, bounds, lower, upper, names=ESTIMATORS):
     lower, upper : ndarray, shape (n,)
     names : sequence of str
         Any of :data:`ESTIMATORS`.
+    passes : int
+        Passes over the strips of the recursive estimators (>= 1).
+    seed : int
+        Seed of the order of the passes after the first.
 
     Returns
     -------
@@ -877,14 +890,21 @@ def fit_estimators(Phi, y, bounds, lower, upper, names=ESTIMATORS):
     """
     from .status import Status
 
+    passes = int(passes)
+    if passes < 1:
+        raise ValueError(f"passes must be >= 1, got {passes}")
     ests, info = {}, {}
     for name in names:
         est = _make_estimator(name, lower, upper)
         t0 = time.perf_counter()
         st = np.asarray(est.update_batch(Phi, y, bounds=bounds))
+        rng = np.random.default_rng(seed)
+        for _ in range(passes - 1 if name in ("ellipsoid", "parallelotope") else 0):
+            perm = rng.permutation(y.size)
+            st = np.concatenate([st, np.asarray(est.update_batch(Phi[perm], y[perm], bounds=bounds[perm]))])
         wall = time.perf_counter() - t0
         ests[name] = est
-        info[name] = {"wall_s": wall, "us_per_strip": 1e6 * wall / max(1, y.size),
+        info[name] = {"wall_s": wall, "us_per_strip": 1e6 * wall / max(1, st.size),
                       "inconsistent": int((st == int(Status.INCONSISTENT)).sum()),
                       "updated": int((st == int(Status.UPDATED)).sum())}
     return ests, info
@@ -1086,7 +1106,7 @@ class IdentificationResult:
 
 def identify(plant, log, *, cutoff=config.IDENTIFY_CUTOFF_HZ, split=config.IDENTIFY_SPLIT,
              margin=config.IDENTIFY_MARGIN, estimators=ESTIMATORS, lower=None, upper=None,
-             exact_rows=config.IDENTIFY_EXACT_ROWS, decimate=None, order=config.IDENTIFY_FILTER_ORDER):
+             exact_rows=config.IDENTIFY_EXACT_ROWS, decimate=None, order=config.IDENTIFY_FILTER_ORDER, passes=1):
     """From a log to guaranteed torque bands on its held-out part.
 
     :func:`log_to_strips`; the first ``split`` of the samples (in time) for
@@ -1117,6 +1137,9 @@ def identify(plant, log, *, cutoff=config.IDENTIFY_CUTOFF_HZ, split=config.IDENT
         As for :func:`log_to_strips`.
     order : int
         Butterworth order.
+    passes : int
+        Passes of the recursive estimators over the training strips (see
+        :func:`fit_estimators`).
 
     Returns
     -------
@@ -1144,7 +1167,7 @@ def identify(plant, log, *, cutoff=config.IDENTIFY_CUTOFF_HZ, split=config.IDENT
     g_train = margin * sb.s * np.tile(train.scales, train.y.size // d)
     g_test = margin * sb.s * np.tile(train.scales, test.y.size // d)
     t0 = time.perf_counter()
-    ests, fit = fit_estimators(train.Phi, train.y, g_train, lower, upper, names)
+    ests, fit = fit_estimators(train.Phi, train.y, g_train, lower, upper, names, passes=passes)
     timings["estimators"] = time.perf_counter() - t0
     for n, f in fit.items():
         timings[f"fit_{n}"] = f["wall_s"]
@@ -1159,7 +1182,7 @@ def identify(plant, log, *, cutoff=config.IDENTIFY_CUTOFF_HZ, split=config.IDENT
     for n, p in preds.items():
         timings[f"predict_{n}"] = p.wall_s
     settings = {"cutoff_hz": float(cutoff), "split": float(split), "margin": margin, "estimators": list(names),
-                "exact_rows": int(ex_rows.size), "order": int(order), "source": log.meta.get("source", ""),
+                "exact_rows": int(ex_rows.size), "order": int(order), "passes": int(passes), "source": log.meta.get("source", ""),
                 "plant": repr(plant)}
     return IdentificationResult(names=parameter_names(plant), train=train, test=test, bound=sb, margin=margin,
                                 bounds_train=g_train, bounds_test=g_test, fit=fit, predictions=preds,

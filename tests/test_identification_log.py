@@ -229,6 +229,26 @@ def test_prediction_intervals_nest_and_cover(noisy_log):
     json.dumps(s)
 
 
+def test_more_passes_keep_outer_bounds(noisy_log):
+    arm, log = noisy_log
+    st = log_to_strips(arm, log, 5.0)
+    lo, hi = arm.physical_prior_box(1.0, 2.0)
+    sb = smallest_bound(st.Phi, st.y, st.scales, lower=lo, upper=hi, n_dof=2)
+    g = 1.05 * sb.s * np.tile(st.scales, st.y.size // 2)
+    one, _ = fit_estimators(st.Phi, st.y, g, lo, hi, ["ellipsoid", "parallelotope", "polytope"])
+    three, info = fit_estimators(st.Phi, st.y, g, lo, hi, ["ellipsoid", "parallelotope"], passes=3)
+    assert all(f["inconsistent"] == 0 for f in info.values())
+    rows = st.Phi[::37]
+    elo, ehi = one["polytope"].predict_interval(rows)
+    for name in ("ellipsoid", "parallelotope"):
+        l1, h1 = one[name].predict_interval(rows)
+        l3, h3 = three[name].predict_interval(rows)
+        assert (l3 <= elo + 1e-7).all() and (ehi - 1e-7 <= h3).all(), name
+        assert np.median(h3 - l3) < np.median(h1 - l1), name
+    with pytest.raises(ValueError, match="passes"):
+        fit_estimators(st.Phi, st.y, g, lo, hi, ["ellipsoid"], passes=0)
+
+
 def test_fit_estimators_rejects_unknown_names(noisy_log):
     arm, _ = noisy_log
     lo, hi = arm.physical_prior_box()
@@ -248,6 +268,7 @@ def test_identify_command_end_to_end(tmp_path, noisy_log, capsys):
     save_log(tmp_path / "log.csv", log)
     out = tmp_path / "out"
     rc = main(["identify", str(tmp_path / "log.csv"), "--robot", str(urdf), "--cutoff", "5", "--exact-rows", "8",
+               "--passes", "2",
                "--out", str(out), "--no-progress"])
     text = capsys.readouterr().out
     assert rc == 0, text
