@@ -864,9 +864,8 @@ def fit_estimators(Phi, y, bounds, lower, upper, names=ESTIMATORS, passes=1, see
     again, in a random order (seeded by ``seed``) after the first pass in time
     order. A strip already used changes nothing in the exact set, so every
     pass keeps an outer bound of it; the recursive sets, which lose
-    information at each step, get tighter (on a 21 s Panda log: median width
-    ratio to the exact set 8.0 -> 5.3 for the ellipsoid and 6.2 -> 5.9 for
-    the parallelotope with 4 passes). The estimators that store the strips
+    information at each step, usually get tighter (``benchmarks/identify.py
+    --passes K`` measures by how much). The estimators that store the strips
     (``"validated"``, ``"polytope"``) take one pass.
 
     Parameters
