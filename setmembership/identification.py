@@ -854,7 +854,7 @@ def _make_estimator(name, lower, upper):
     raise ValueError(f"unknown estimator {name!r}; expected one of {ESTIMATORS}")
 
 
-def fit_estimators(Phi, y, bounds, lower, upper, names=ESTIMATORS, passes=1, seed=0):
+def fit_estimators(Phi, y, bounds, lower, upper, names=ESTIMATORS, passes=1, seed=0, witness=None):
     """Feed the strips ``|y - Phi theta| <= bounds`` to each named estimator (prior box ``[lower, upper]``).
 
     Each estimator runs with ``on_inconsistent="status"``, so a strip that
@@ -868,6 +868,12 @@ def fit_estimators(Phi, y, bounds, lower, upper, names=ESTIMATORS, passes=1, see
     --passes K`` measures by how much). The estimators that store the strips
     (``"validated"``, ``"polytope"``) take one pass.
 
+    ``witness`` (e.g. the minimax parameter of :func:`smallest_bound`) is
+    offered to the estimators that store the strips
+    (:meth:`~setmembership.PolytopeEstimator.offer_witness`): if it satisfies
+    every strip, checked exactly in floating point, their consistency is
+    decided without a linear program; if not, by the LP as without it.
+
     Parameters
     ----------
     Phi : ndarray, shape (m, n)
@@ -879,6 +885,8 @@ def fit_estimators(Phi, y, bounds, lower, upper, names=ESTIMATORS, passes=1, see
         Passes over the strips of the recursive estimators (>= 1).
     seed : int
         Seed of the order of the passes after the first.
+    witness : array_like, shape (n,), optional
+        A parameter believed to lie in every strip and in the box.
 
     Returns
     -------
@@ -896,6 +904,8 @@ def fit_estimators(Phi, y, bounds, lower, upper, names=ESTIMATORS, passes=1, see
     for name in names:
         est = _make_estimator(name, lower, upper)
         t0 = time.perf_counter()
+        if witness is not None and name in ("validated", "polytope"):
+            (est.polytope_estimator if name == "validated" else est).offer_witness(witness)
         st = np.asarray(est.update_batch(Phi, y, bounds=bounds))
         rng = np.random.default_rng(seed)
         for _ in range(passes - 1 if name in ("ellipsoid", "parallelotope") else 0):
@@ -1166,7 +1176,7 @@ def identify(plant, log, *, cutoff=config.IDENTIFY_CUTOFF_HZ, split=config.IDENT
     g_train = margin * sb.s * np.tile(train.scales, train.y.size // d)
     g_test = margin * sb.s * np.tile(train.scales, test.y.size // d)
     t0 = time.perf_counter()
-    ests, fit = fit_estimators(train.Phi, train.y, g_train, lower, upper, names, passes=passes)
+    ests, fit = fit_estimators(train.Phi, train.y, g_train, lower, upper, names, passes=passes, witness=sb.theta)
     timings["estimators"] = time.perf_counter() - t0
     for n, f in fit.items():
         timings[f"fit_{n}"] = f["wall_s"]
