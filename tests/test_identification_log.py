@@ -249,6 +249,19 @@ def test_more_passes_keep_outer_bounds(noisy_log):
         fit_estimators(st.Phi, st.y, g, lo, hi, ["ellipsoid"], passes=0)
 
 
+def test_witness_skips_the_lp_only_when_it_is_in_every_strip(noisy_log):
+    arm, log = noisy_log
+    st = log_to_strips(arm, log, 5.0)
+    lo, hi = arm.physical_prior_box(1.0, 2.0)
+    sb = smallest_bound(st.Phi, st.y, st.scales, lower=lo, upper=hi, n_dof=2)
+    c = np.tile(st.scales, st.y.size // 2)
+    ests, info = fit_estimators(st.Phi, st.y, 1.05 * sb.s * c, lo, hi, ["validated", "polytope"], witness=sb.theta)
+    assert ests["polytope"].n_solves == 0 and ests["validated"].polytope_estimator.n_solves == 0
+    assert all(f["inconsistent"] == 0 for f in info.values())
+    ests, info = fit_estimators(st.Phi, st.y, 0.99 * sb.s * c, lo, hi, ["validated", "polytope"], witness=sb.theta)
+    assert all(f["inconsistent"] > 0 for f in info.values())
+
+
 def test_fit_estimators_rejects_unknown_names(noisy_log):
     arm, _ = noisy_log
     lo, hi = arm.physical_prior_box()
