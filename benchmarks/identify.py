@@ -30,7 +30,7 @@ from setmembership.plants.urdf import URDFArm
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=21.0)
-    ap.add_argument("--exact-rows", type=int, default=28)
+    ap.add_argument("--exact-rows", type=int, default=28, help="held-out rows of the exact interval (4 samples)")
     ap.add_argument("--margin", type=float, default=1.05)
     ap.add_argument("--passes", type=int, default=1, help="passes of the recursive estimators")
     ap.add_argument("--warm", action="store_true", help="run identify twice, report the second")

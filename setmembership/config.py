@@ -296,7 +296,7 @@ IDENTIFY_PRIOR_ABSOLUTE = 2.0
 
 #: ``identify``: the exact set's prediction interval costs two LPs over all strips
 #: per held-out row; it is computed on at most this many held-out rows (evenly spread).
-IDENTIFY_EXACT_ROWS = 40
+IDENTIFY_EXACT_ROWS = 14
 
 __all__ += ["COULOMB_DEAD_BAND", "IDENTIFY_CUTOFF_HZ", "IDENTIFY_FILTER_ORDER", "IDENTIFY_EDGE_PERIODS",
             "IDENTIFY_RATE_PER_CUTOFF", "IDENTIFY_MARGIN", "IDENTIFY_SPLIT", "IDENTIFY_PRIOR_RELATIVE",

@@ -551,7 +551,11 @@ class Strips:
         return int(self.q.shape[1])
 
     def split(self, fraction):
-        """``(first, rest)``: the first ``fraction`` of the samples in time and the others, each with its own scales.
+        """``(first, rest)``: the first ``fraction`` of the samples in time and the others.
+
+        ``first`` gets the scales of its own strips (:func:`residual_scales`),
+        ``rest`` the same ones: the noise bound is chosen on the training
+        part and applied to the held-out part.
 
         Parameters
         ----------
@@ -564,14 +568,15 @@ class Strips:
         k = int(round(fraction * N))
         if not 0 < k < N:
             raise ValueError(f"split at {fraction} leaves no sample on one side of {N}")
-        return self._part(slice(0, k)), self._part(slice(k, N))
+        first = self._part(slice(0, k))
+        return first, self._part(slice(k, N), first.scales)
 
-    def _part(self, sl):
+    def _part(self, sl, scales=None):
         d = self.n_dof
         rows = slice(sl.start * d, sl.stop * d)
         Phi, y = self.Phi[rows], self.y[rows]
         return Strips(Phi=Phi, y=y, t=self.t[sl], q=self.q[sl], qd=self.qd[sl], qdd=self.qdd[sl], tau=self.tau[sl],
-                      scales=residual_scales(Phi, y, d), record=self.record)
+                      scales=residual_scales(Phi, y, d) if scales is None else scales.copy(), record=self.record)
 
 
 def residual_scales(Phi, y, n_dof):
@@ -594,7 +599,15 @@ def residual_scales(Phi, y, n_dof):
     """
     Phi = np.asarray(Phi, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
-    r = y - Phi @ np.linalg.lstsq(Phi, y, rcond=None)[0] if Phi.shape[0] > Phi.shape[1] else y
+    if Phi.shape[0] > Phi.shape[1]:
+        from scipy.linalg import lstsq
+
+        # columns scaled to unit norm, then complete orthogonal factorisation (gelsy): fast and rank-revealing
+        nrm = np.sqrt((Phi * Phi).sum(axis=0))
+        nrm = np.where(nrm > 0, nrm, 1.0)
+        r = y - (Phi / nrm) @ lstsq(Phi / nrm, y, lapack_driver="gelsy", check_finite=False)[0]
+    else:
+        r = y
     c = r.reshape(-1, n_dof).std(axis=0)
     ys = y.reshape(-1, n_dof).std(axis=0)
     c = np.where(c > 1e-12 * (1.0 + ys), c, ys)
