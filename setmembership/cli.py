@@ -331,7 +331,8 @@ def build_parser():
     parser = _Parser(
         prog=_PROG,
         description="Set-membership estimation: reproduce the unfalsified adaptive control paper, "
-                    "compare ellipsoid and polytope estimators, run the experiment on a robot arm.")
+                    "compare ellipsoid and polytope estimators, run the experiment on a robot arm, identify an "
+                    "arm from a measured log.")
     parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", metavar="{reproduce,compare,robot,identify}", parser_class=_Parser)
     sub.required = True
