@@ -1102,7 +1102,9 @@ class IdentificationResult:
         d = self.test.n_dof
         return {
             "units": {"torque": "N m (N for prismatic joints)", "time": "s", "rate": "Hz", "width": "N m",
-                      "bound": "N m", "ratio": "1", "coverage": "fraction of held-out torques"},
+                      "bound": "N m", "ratio": "1", "coverage": "fraction of held-out torques",
+                      "theta": "SI: kg, kg m, kg m^2 (rigid-body), N m s/rad (viscous), N m (Coulomb, offset), "
+                               "kg m^2 (armature)"},
             "settings": self.settings,
             "preprocessing": self.train.record.as_dict(),
             "n_params": len(self.names),
