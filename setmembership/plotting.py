@@ -6,7 +6,9 @@
 * :func:`compare_figure` -- the ellipsoid-vs-polytope comparison of
   :func:`setmembership.compare.compare`;
 * :func:`robot_figures` -- the robot experiment of :func:`setmembership.robot.run_robot`
-  (nominal run's time series, falsifications per interval, box plots over the runs).
+  (nominal run's time series, falsifications per interval, box plots over the runs);
+* :func:`identify_figures` -- measured torque against each estimator's guaranteed
+  band on the held-out part of a log (:func:`setmembership.identification.identify`).
 
 Every function takes plain data (simulation results, dicts of arrays) and writes
 PNG files; nothing here computes an estimate.
@@ -19,7 +21,8 @@ import textwrap
 import numpy as np
 
 __all__ = ["paper_figures", "fig4_tracking", "fig5_parameters", "fig6_falsifications",
-           "sets_projections", "payload_figure", "compare_figure", "robot_figures", "available", "MISSING_NOTE"]
+           "sets_projections", "payload_figure", "compare_figure", "robot_figures", "identify_figures", "available",
+           "MISSING_NOTE"]
 
 #: What a command says when it skips its figures because matplotlib is not installed.
 MISSING_NOTE = "figures skipped: matplotlib is not installed (pip install \"setmembership[plot]\")"
@@ -625,4 +628,62 @@ def robot_figures(metrics, out):
     if pay:
         files.append(_robot_series_figure(pay["series"], f"{robot}, nominal run: {pay['scenario']}",
                                           os.path.join(out, "robot_payload.png")))
+    return files
+
+
+_BAND_COLOURS = {"ellipsoid": "tab:orange", "parallelotope": "tab:green", "validated": "tab:purple",
+                 "polytope": "tab:red"}
+
+
+def identify_figures(result, out, max_joints=32):
+    """One figure per joint: the held-out measured torque against each estimator's guaranteed band.
+
+    The band of a recursive estimator is drawn over every held-out sample; the
+    exact set's (``"polytope"``, computed on a subsample of rows) as error bars.
+
+    Parameters
+    ----------
+    result : setmembership.identification.IdentificationResult
+    out : str or path
+        Directory (exists).
+    max_joints : int
+        Figures for the first this many joints at most.
+
+    Returns
+    -------
+    list of str
+        File names written (``joint<j>.png``).
+    """
+    plt = _plt()
+    test = result.test
+    d = test.n_dof
+    files = []
+    for j in range(min(d, int(max_joints))):
+        fig, ax = plt.subplots(figsize=(8, 3.6))
+        t = test.t
+        ax.plot(t, test.y[j::d], color="black", lw=0.8, label="measured (filtered)", zorder=5)
+        order = sorted(result.predictions.items(), key=lambda kv: -float(np.median(kv[1].width)))  # widest first
+        for k, (name, p) in enumerate(order):
+            mask = p.rows % d == j
+            if not mask.any():
+                continue
+            tt = t[p.rows[mask] // d]
+            lo = p.lower[mask] - p.bound[mask]
+            hi = p.upper[mask] + p.bound[mask]
+            colour = _BAND_COLOURS.get(name, None)
+            if name == "polytope":
+                mid = 0.5 * (lo + hi)
+                ax.errorbar(tt, mid, yerr=0.5 * (hi - lo), fmt="none", ecolor=colour, elinewidth=1.2, capsize=2,
+                            label="exact set", zorder=6)
+            else:  # outlines (dashed for the later ones: the validated estimator's band is its ellipsoid's)
+                ax.fill_between(tt, lo, hi, color=colour, alpha=0.12, lw=0)
+                style = "-" if k == 0 else (0, (4, 2 + k))
+                ax.plot(tt, lo, color=colour, lw=0.9, ls=style, label=name)
+                ax.plot(tt, hi, color=colour, lw=0.9, ls=style)
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel(f"tau{j + 1} (N m)")
+        ax.set_title(f"joint {j + 1}: held-out torque and guaranteed bands (bound {result.margin:g} s*)")
+        ax.legend(loc="upper right", fontsize=7, ncol=3)
+        fig.tight_layout()
+        files.append(_save(fig, os.path.join(out, f"joint{j + 1}.png")))
     return files
