@@ -189,7 +189,7 @@ def par_refresh(R, M, work):
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def par_center(R, lo, hi, out, work):
-    r"""The centre :math:`R^{-1}(l+h)/2` into ``out`` (Gaussian elimination with partial pivoting on ``R``).
+    r"""The centre :math:`R^{-1}(l+h)/2` (``lo`` = :math:`l`, ``hi`` = :math:`h`) into ``out`` (Gaussian elimination with partial pivoting on ``R``).
 
     The centre of :attr:`ParallelotopeEstimator.center` and of the compiled
     control loop (the same operations, so both give the same bits). ``work``
@@ -414,7 +414,7 @@ def packed_update_rows(state, Phi, y, bounds, statuses, n, inflation, stop_on_in
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def packed_center(state, n, out):
-    """:func:`par_center` on the packed state (its scratch after ``n`` entries)."""
+    """:func:`par_center` on the packed ``state`` of ``n`` parameters into ``out`` (its scratch after ``n`` entries)."""
     R, lo, hi, M, H, aux, counts, work = _unpack(state, n)
     return par_center(R, lo, hi, out, work[n:])
 
