@@ -24,8 +24,11 @@ class Status(enum.IntEnum):
     #: The strip would cut the set, but not by more than the rounding error of
     #: float64 at the set's scales (e.g. regressor columns or prior widths that
     #: spread over more decades than float64 resolves). The set, still sound,
-    #: was kept as it was. (Code 4 is the kernels' invalid-input code, which
-    #: the estimators turn into a ``ValueError``.)
+    #: was kept as it was. This is not a proof that the set is empty: under
+    #: every ``on_inconsistent`` policy, ``"raise"`` included, it is returned
+    #: and counted, never raised and never a reset (those are for strips
+    #: proven inconsistent beyond rounding). (Code 4 is the kernels'
+    #: invalid-input code, which the estimators turn into a ``ValueError``.)
     UNRESOLVED = 5
 
     # Printed by name (``UPDATED``), not as the bare integer IntEnum prints since Python 3.11.

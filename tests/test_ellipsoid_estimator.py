@@ -384,3 +384,58 @@ def test_live_arrays_are_not_handed_out():
     P = est.shape
     P[0, 0] = -1
     assert est.shape[0, 0] > 0
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("drift", [None, "box", "ellipsoid"])
+def test_unresolved_strip_is_a_status_under_every_policy(method, drift):
+    # A strip the float64 factor cannot decide (G overflows: phi ~ 1e200) is no proof of an
+    # empty set: under "raise", "status" and "reset" alike it is returned as UNRESOLVED and
+    # counted, nothing raised or reset, and the set is what the other rows (and, with a drift
+    # option, every row's drift step) made of it.
+    from setmembership.sets import Ellipsoid
+
+    n = 2
+    rng = np.random.default_rng(21)
+    theta, Phi, y = make_data(rng, n, 6, 0.1)
+    bad_phi, bad_y = np.array([1e200, 1e200]), 1e200
+    drift_arg = {None: None, "box": 1e-3, "ellipsoid": Ellipsoid(np.zeros(n), 1e-6 * np.eye(n))}[drift]
+    Phi_all = np.vstack([Phi[:3], bad_phi, Phi[3:]])
+    y_all = np.concatenate([y[:3], [bad_y], y[3:]])
+    for policy in ("raise", "status", "reset"):
+        est = EllipsoidEstimator.from_box(-5 * np.ones(n), 5 * np.ones(n), method=method,
+                                          on_inconsistent=policy, drift=drift_arg)
+        # single strip
+        ref = est.copy()
+        if drift is not None:
+            ref.predict()
+        before = ref.counts
+        assert est.update(bad_phi, bad_y, 0.1) == Status.UNRESOLVED
+        assert np.array_equal(est.center, ref.center) and np.array_equal(est.ud, ref.ud)
+        assert np.array_equal(est._aux, ref._aux)
+        assert est.counts[Status.UNRESOLVED] == before[Status.UNRESOLVED] + 1
+        assert est.counts[Status.RESET] == 0 and est.counts[Status.INCONSISTENT] == 0
+        # batch (and the same rows as one vector measurement) with the strip among good rows
+        for call in ("update_batch", "update"):
+            e = EllipsoidEstimator.from_box(-5 * np.ones(n), 5 * np.ones(n), method=method,
+                                            on_inconsistent=policy, drift=drift_arg)
+            ref = e.copy()
+            ref.on_inconsistent = "status"
+            if call == "update_batch":
+                codes = e.update_batch(Phi_all, y_all, 0.1)
+                if drift is None:
+                    ref.update_batch(np.delete(Phi_all, 3, axis=0), np.delete(y_all, 3), 0.1)
+                else:  # one sample per row: the row's drift step is taken, its strip is not
+                    ref.update_batch(Phi_all[:3], y_all[:3], 0.1)
+                    ref.predict()
+                    ref.update_batch(Phi_all[4:], y_all[4:], 0.1)
+            else:
+                codes = e.update(Phi_all, y_all, 0.1)  # one sample: one drift step first
+                ref.update(np.delete(Phi_all, 3, axis=0), np.delete(y_all, 3), 0.1)
+            assert codes[3] == Status.UNRESOLVED
+            assert not np.any(np.delete(codes, 3) == Status.UNRESOLVED)
+            assert np.array_equal(e.center, ref.center) and np.array_equal(e.ud, ref.ud)
+            assert np.array_equal(e._aux, ref._aux)
+            assert e.counts[Status.UNRESOLVED] == 1
+            assert e.counts[Status.RESET] == 0 and e.counts[Status.INCONSISTENT] == 0
+            assert e.contains(theta)

@@ -76,6 +76,16 @@ class Estimator(Protocol):
         Whether ``theta`` is in the estimator's set.
     interval_hull() -> (lower, upper)
         Bounds of the set along each coordinate.
+
+    Notes
+    -----
+    The ``on_inconsistent`` policy (``"raise"``, ``"status"``, ``"reset"``)
+    applies only to a strip *proven* to miss the set beyond the rounding
+    error of the computation (:attr:`Status.INCONSISTENT`). A strip the
+    estimator cannot decide in float64 (:attr:`Status.UNRESOLVED`) is no
+    proof of an empty set: under every policy it is returned as a status and
+    counted, and the set is left as it was (with a drift option, as the
+    sample's drift step left it). It never raises and never resets.
     """
 
     n_params: int

@@ -617,12 +617,12 @@ def _bierman_step(center, ud, work, g_abs, eps, rho, q, inflation):
         d = ud[j, j]
         d_min = min(d_min, d)
         d_max = max(d_max, d)
-    if not (d_min * (factor * inv_n) >= 2.0 * _TINY and d_max * factor < math.inf):
+    if not (d_min * (factor * inv_n) >= 2.0 * _TINY and d_max * (factor * _CENTRE_GROWTH_LIMIT) < math.inf):
         alpha = 1.0
         for j in range(n):
             a_new = alpha + q * (work[j] * work[n + j])
             d_new = ud[j, j] * (alpha / a_new) * factor
-            if not (d_new >= _TINY and d_new < math.inf):
+            if not (d_new >= _TINY and d_new * _CENTRE_GROWTH_LIMIT < math.inf):
                 return -1.0
             alpha = a_new
     # the state of entry (upper triangle and centre) into the workspace's drift area, free
@@ -652,11 +652,9 @@ def _bierman_step(center, ud, work, g_abs, eps, rho, q, inflation):
         center[i] += step * work[off + i]
     # The stored centre is the exact one rounded, by up to u |c_i| in each entry: the
     # ellipsoid is grown so that it contains the one around the exact centre,
-    # E(c + s, (1 + sigma)^2 P) contains E(c, P) for s' P^-1 s <= sigma^2. With z = U^-1 s,
-    # s' P^-1 s = sum z_i^2 / d_i, and |z| is bounded by the back substitution on
-    # |U| with |s_i| <= 2u |c_i| (twice: the bound's own rounding). It also checks
-    # that every new entry is finite.
-    grow = _centre_rounding_growth(center, ud, work[off:off + n])
+    # E(c + s, (1 + sigma)^2 P) contains E(c, P) for s' P^-1 s <= sigma^2 (see
+    # _centre_rounding_growth, which also checks that every new entry is finite).
+    grow = _centre_rounding_growth(center, ud, work, off)
     if not (grow < _CENTRE_GROWTH_LIMIT):
         _restore_factor(center, ud, work, bk)
         return -1.0
@@ -694,26 +692,29 @@ def _restore_factor(center, ud, work, off):
         k += 1
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always", _nrt=False)
-def _centre_rounding_growth(center, ud, z):
-    # (1 + sigma)^2 for the rounding of the centre (see _bierman_step), or inf when an entry
-    # of the state is not finite; z (n,) is scratch
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _centre_rounding_growth(center, ud, work, off):
+    # (1 + sigma)^2 (1 + 4u) >= 1 with sigma^2 >= s' P^-1 s for every s with |s_i| <= 2u |c_i|
+    # (the rounding of the stored centre, twice: the bound's own rounding), or inf when an
+    # entry of the state is not finite; work[off : off + n] is scratch.
+    # With z = U^-1 s, s' P^-1 s = sum_i z_i^2 / d_i, and |z| <= zbar, the back substitution
+    # on |U|: zbar_i = 2u |c_i| + sum_{j>i} |U_ij| zbar_j (O(n^2)). A cheaper bound from
+    # max |c|, max |U| and min d was tried: it is not invariant under a diagonal scaling of
+    # the coordinates (this one is, to the bit, for powers of two), and it saved little: the
+    # cost of this step is mostly its latency, on the path to the next strip.
     n = center.shape[0]
+    # the back substitution column by column (independent updates of the partial sums);
+    # a non-finite entry makes sig2 inf or NaN (inf * 0 included); the pivots are finite
+    # (checked by the caller before they were written)
+    for i in range(n):
+        work[off + i] = 2.0 * _UNIT_ROUNDOFF * abs(center[i])
     sig2 = 0.0
-    ok = True
-    for i in range(n - 1, -1, -1):
-        ci = center[i]
-        ok = ok and abs(ci) < math.inf
-        t = 2.0 * _UNIT_ROUNDOFF * abs(ci)
-        for j in range(i + 1, n):
-            u = ud[i, j]
-            ok = ok and abs(u) < math.inf
-            t += abs(u) * z[j]
-        z[i] = t
-        d = ud[i, i]
-        ok = ok and d < math.inf
-        sig2 += (t / d) * t
-    if not (ok and sig2 < math.inf):
+    for j in range(n - 1, -1, -1):
+        zj = work[off + j]
+        sig2 += (zj / ud[j, j]) * zj
+        for i in range(j):
+            work[off + i] += abs(ud[i, j]) * zj
+    if not (sig2 < math.inf):
         return math.inf
     if sig2 == 0.0:
         return 1.0
