@@ -986,13 +986,16 @@ def _restart_and_replay(k, row, ts, PHI, YD, dbar, c, ud, aux, work, drift, prio
         else:
             n_noinfo += 1
     stats = np.empty(n, dtype=np.int8)
+    # True, but not a compile-time constant: literal arguments would compile the rows kernels a second
+    # time (a Literal[bool] specialisation) beside the estimators' own
+    yes = stats.shape[0] >= 0
     j = k - 1
     while j >= 0 and j >= k - replay_k and sw.replay_allowed(f, j * ts):
         if drifting:
             stop = kernels.ud_update_rows_drift(c, ud, aux, PHI[j], YD[j], dbar, drift, n, 0, method, tighten,
-                                                inflation, True, True, stats, work)
+                                                inflation, yes, yes, stats, work)
         else:
-            stop = kernels.ud_update_rows(c, ud, aux, PHI[j], YD[j], dbar, method, tighten, inflation, True, True,
+            stop = kernels.ud_update_rows(c, ud, aux, PHI[j], YD[j], dbar, method, tighten, inflation, yes, yes,
                                           stats, work)
         if stop >= 0:
             break

@@ -533,6 +533,8 @@ class ValidatedEstimator(DriftOption):
             except Exception:
                 self._restore_ellipsoid()
                 raise
+            # a strip the ellipsoid part cannot resolve (UNRESOLVED) is still decided by the exact part,
+            # which keeps every strip: nothing is lost, so the combined status is UPDATED or NO_INFORMATION
             st = np.where((st_e == Status.UPDATED) | (st_p == Status.UPDATED), Status.UPDATED,
                           Status.NO_INFORMATION).astype(np.int8)
             self._after_update(st)
