@@ -194,7 +194,7 @@ def _payload(arm, mass, com):
 
 
 def prior_box(arm, prior=None):
-    """The prior box of the experiment: nominal parameters +/- (relative |theta| + absolute), physical.
+    """The prior box of the experiment: nominal parameters +/- (relative ``|theta|`` + absolute), physical.
 
     Parameters
     ----------
