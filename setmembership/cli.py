@@ -51,7 +51,7 @@ __all__ = ["main", "build_parser", "ProgressBar"]
 _PROG = "setmembership"
 
 #: The message shown when numba is about to compile (a cold cache).
-COMPILING_MESSAGE = "compiling numba kernels (first run only)..."
+COMPILING_MESSAGE = "compiling numba kernels (first run only: about half a minute on 2 cores)..."
 
 
 class ProgressBar:
@@ -148,17 +148,22 @@ class ProgressBar:
 
 
 class _CompileNotice:
-    """Print :data:`COMPILING_MESSAGE` once, when numba is first about to compile in this process.
+    """Say when numba compiles, per kernel group, and how long each group took.
 
     numba broadcasts ``"numba:compile"`` only on a cache miss (loading compiled
-    code from the on-disk cache is silent), so the message appears exactly when
-    there is a compilation to wait for.
+    code from the on-disk cache is silent), so nothing is said on a warm cache.
+    On a cold one, :data:`COMPILING_MESSAGE` comes first, then one line per
+    group (the module whose kernel starts a compilation: ``kernels.ellipsoid``,
+    ``simulate``, ...) as it starts, and at the end one line with the seconds
+    each group took (its kernels and everything they inline; compilations in
+    worker processes are not seen here).
     """
 
     def __init__(self, write):
         self.write = write
         self.said = False
         self._listener = None
+        self.seconds = {}  # group -> seconds of its top-level compilations
 
     def __enter__(self):
         try:
@@ -167,15 +172,26 @@ class _CompileNotice:
             return self
 
         notice = self
+        stack = []
 
         class _Listener(event.Listener):
             def on_start(self, ev):
                 if not notice.said:
                     notice.said = True
                     notice.write(COMPILING_MESSAGE)
+                if not stack:  # a top-level compilation: its callees are part of it
+                    group = _kernel_group(ev)
+                    if group not in notice.seconds:
+                        notice.seconds[group] = 0.0
+                        notice.write(f"  compiling {group}")
+                    stack.append((group, time.perf_counter()))
+                else:
+                    stack.append(None)
 
             def on_end(self, ev):
-                pass
+                top = stack.pop() if stack else None
+                if top is not None:
+                    notice.seconds[top[0]] += time.perf_counter() - top[1]
 
         self._listener = _Listener()
         event.register("numba:compile", self._listener)
@@ -186,7 +202,18 @@ class _CompileNotice:
             from numba.core import event
 
             event.unregister("numba:compile", self._listener)
+            if self.seconds and exc[0] is None:
+                total = sum(self.seconds.values())
+                parts = ", ".join(f"{g} {t:.1f} s" for g, t in sorted(self.seconds.items(), key=lambda kv: -kv[1]))
+                self.write(f"compiled in {total:.1f} s ({parts}); later runs load it from the cache")
         return False
+
+
+def _kernel_group(ev):
+    """The module of the kernel a compile event is for, without the package prefix."""
+    func = getattr(ev.data.get("dispatcher"), "py_func", None) if isinstance(ev.data, dict) else None
+    module = getattr(func, "__module__", None) or "numba"
+    return module[len("setmembership."):] if module.startswith("setmembership.") else module
 
 
 class _Parser(argparse.ArgumentParser):

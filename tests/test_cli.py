@@ -183,10 +183,12 @@ def test_compile_notice_only_when_numba_compiles(capsys):
         return x + 1
 
     said = []
-    with _CompileNotice(said.append):
+    with _CompileNotice(said.append) as notice:
         f(1)
-        f(2.0)  # a second compilation: said once only
-    assert said == [COMPILING_MESSAGE]
+        f(2.0)  # a second compilation: the message once, the group once
+    assert said[:2] == [COMPILING_MESSAGE, "  compiling test_cli"], said
+    assert len(said) == 3 and said[2].startswith("compiled in ") and "test_cli" in said[2], said
+    assert list(notice.seconds) == ["test_cli"] and notice.seconds["test_cli"] > 0
     said.clear()
     with _CompileNotice(said.append):
         f(3)  # compiled already: nothing to wait for
