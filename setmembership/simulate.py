@@ -1339,6 +1339,9 @@ def _run_kernel(k, sc, ctrl, ell, par, sws, ls, rec):
     -------
     (next_k, event)
     """
+    # Long on purpose: this is the compiled per-sample loop (reference, plant sub-steps, data row,
+    # estimator step, switching rule); the steps are helpers (_begin_sample, _data_step, _rk4_interval,
+    # ...), and what stays here is binding the bundles' fields to locals and the event exits to Python.
     # Every field used in the loop is bound to a local once per call: a bundle passed to a
     # per-sample helper (or a field read in the loop) costs reference counting on each use,
     # which made the 5 s paper scenario several times slower; the helpers take plain locals.

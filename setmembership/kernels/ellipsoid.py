@@ -784,6 +784,10 @@ def ud_update(center, ud, aux, phi, y, bound, method, tighten, inflation, work):
         above; state unchanged) or :data:`INVALID_INPUT` (non-finite
         ``phi``/``y``, non-positive or non-finite ``bound``; state unchanged).
     """
+    # One function on purpose: the residual, f = U' phi, G and the rounding bound w come out of
+    # one pass over the factor, and every later decision (invalid, inconsistent, no information,
+    # unresolved, weight, step) reads them; the weight and the step are already separate kernels.
+    # Read it as: one pass -> decisions on rounded quantities -> weight -> step.
     n = center.shape[0]
     if not (bound > 0.0 and bound < math.inf) or not (abs(y) < math.inf):
         return INVALID_INPUT

@@ -340,6 +340,11 @@ def cut(V, inc, nv, A, b, alive, a, beta, tol, Vb, incb, s, idx, zw, work, meta)
         (no vertex strictly inside: not applied); :data:`FULL_VERTICES` or
         :data:`FULL_FACETS` (not applied). Only ``UPDATED`` changes the arrays.
     """
+    # One function on purpose: a double-description step is atomic (only UPDATED changes the
+    # arrays), and its phases -- classify the vertices with certain signs, find the edges that cross
+    # the plane through the incidence bit sets, write the new vertex set into the scratch, swap --
+    # share that scratch and its early exits (FULL_VERTICES, FULL_FACETS, UNRESOLVED) must leave the
+    # polytope untouched; the refinement (_refine) and the exact sums (_exact_slack) are separate.
     n = V.shape[1]
     W = inc.shape[1]
     vcap = V.shape[0]
