@@ -148,6 +148,24 @@ def compiled_plant(plant):
     True for :class:`~setmembership.plants.two_link.TwoLinkArm` and
     :class:`~setmembership.plants.single_link.SingleLink`; every other plant
     runs the loop with Python around its dynamics.
+
+    Why not a registry that any numba plant could join: the loop would have to
+    take the plant's compiled functions as arguments, and numba neither caches
+    a function whose arguments are other compiled functions nor lets a cached
+    loop call functions chosen at run time, so every run would compile the
+    whole loop again, which costs more than the Python calls it saves. A plant
+    joins the compiled loop in this module instead: a ``_PLANT_*`` code in
+    ``_COMPILED_PLANTS`` and a branch in each of ``_plant_forward``,
+    ``_plant_regressor`` and ``_plant_computed_torque``.
+
+    Parameters
+    ----------
+    plant : object
+        A plant.
+
+    Returns
+    -------
+    bool
     """
     return type(plant) in _COMPILED_PLANTS
 
