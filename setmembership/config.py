@@ -309,3 +309,17 @@ __all__ += ["LP_COST_PERTURBATION"]
 LP_RHS_PERTURBATION = 0.0
 
 __all__ += ["LP_RHS_PERTURBATION"]
+
+#: Working set (sifting) of the incremental LP's support and tie-break LPs: the LP is
+#: first solved over the ``LP_SIFT_START * p`` stored rows of least slack at the current
+#: interior point (``p`` variables), then at most ``LP_SIFT_ADD * p`` of the rows its
+#: optimum violates (the most violated) are added and it is solved again from its last
+#: basis, until no stored row is violated; the answer is certified on all rows. Below
+#: ``LP_SIFT_MIN_ROWS`` stored rows the whole LP is solved directly.
+LP_SIFT_START = 16
+LP_SIFT_ADD = 8
+LP_SIFT_MIN_ROWS = 1000
+#: Rounds of adding violated rows before the whole LP is solved instead.
+LP_SIFT_MAX_ROUNDS = 200
+
+__all__ += ["LP_SIFT_START", "LP_SIFT_ADD", "LP_SIFT_MIN_ROWS", "LP_SIFT_MAX_ROUNDS"]

@@ -713,6 +713,7 @@ class IncrementalLP:
         self.n_solves = 0
         self.n_pivots = 0
         self.n_cold = 0
+        self.sift_stats = []
 
     # ---------------------------------------------------------------- rows
     @property
@@ -919,7 +920,8 @@ class IncrementalLP:
             self.store_basis(key, sol.basis, p, me)
         return sol
 
-    def solve_sifted(self, c, lower, upper, E, hE, start, near, mode=1, max_rounds=20, free_point=None, key=None):
+    def solve_sifted(self, c, lower, upper, E, hE, start, near, mode=1, max_rounds=20, free_point=None, key=None,
+                     max_add=None):
         """:meth:`solve` from ``start`` over the rows ``near`` first, adding the rows its answer violates.
 
         The LP over a subset of the rows is a relaxation: when its optimum satisfies
@@ -968,11 +970,17 @@ class IncrementalLP:
                 break
             z = sol.z
             Gz = G @ z[:self.ps]
-            viol = Gz - h > config.LP_PRICE_RTOL * (1.0 + np.abs(h) + np.abs(G) @ np.abs(z[:self.ps]))
-            viol[sub] = False
-            if not viol.any():
+            tol = config.LP_PRICE_RTOL
+            new = np.flatnonzero(Gz - h > 0.5 * tol * (1.0 + np.abs(h)))  # screen, then the exact test
+            if new.size:
+                new = new[Gz[new] - h[new] > tol * (1.0 + np.abs(h[new]) + np.abs(G[new]) @ np.abs(z[:self.ps]))]
+                new = new[pos[new] < 0]
+            if not new.size:
                 break
-            new = np.flatnonzero(viol)
+            if max_add is not None and new.size > max_add:
+                rel = (Gz[new] - h[new]) / (1.0 + np.abs(h[new]))
+                new = new[np.argpartition(-rel, max_add - 1)[:max_add]]
+            self.sift_stats.append((sub.size, new.size, sol.pivots))
             pos[new] = sub.size + np.arange(new.size)
             sub = np.concatenate([sub, new])
             tmp.add_rows(G[new], h[new])

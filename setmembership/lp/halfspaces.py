@@ -194,6 +194,32 @@ class HalfspaceLP:
             return None
         return sol.z[:n] + 0.0
 
+    def _support_solve(self, c, lo, up, key, x0):
+        """The support LP, over a working set of rows when there are many (``config.LP_SIFT_*``).
+
+        The start is the basis stored under ``key`` (primal simplex) or else the bounds
+        (dual simplex); the working set is the rows of least slack at ``x0`` (or at the
+        start's vertex) and the rows of the start.
+        """
+        from .. import config
+
+        lp = self.lp
+        p = c.shape[0]
+        if lp.m < config.LP_SIFT_MIN_ROWS or x0 is None:
+            return lp.solve(c, lo, up, key=key, free_point=None if x0 is None else np.r_[x0, 0.0])
+        start = lp.stored_basis(key, p, 0)
+        An, bn = self.rows
+        slack = bn - An @ x0
+        k = min(slack.size - 1, int(config.LP_SIFT_START) * p)
+        near = np.argpartition(slack, k)[:k]
+        E0 = np.zeros((0, p))
+        sol = lp.solve_sifted(c, lo, up, E0, np.zeros(0), start, near, mode=0 if start is None else 2,
+                              max_rounds=int(config.LP_SIFT_MAX_ROUNDS), key=key,
+                              max_add=int(config.LP_SIFT_ADD) * p)
+        if not sol.certified:
+            sol = lp.solve(c, lo, up, key=key, free_point=np.r_[x0, 0.0])
+        return sol
+
     def support(self, d, L, U, key=None):
         r"""Certified ``max d'x``: ``(cert, x, solution)`` or ``None`` (not certified).
 
@@ -214,7 +240,7 @@ class HalfspaceLP:
         lo, up = np.r_[L, 0.0], np.r_[U, 0.0]
         x0 = self.interior_point(L, U)
         key = key if key is not None else "support"
-        sol = self.lp.solve(c, lo, up, key=key, free_point=None if x0 is None else np.r_[x0, 0.0])
+        sol = self._support_solve(c, lo, up, key, x0)
         if not sol.certified:
             return None
         if sol.status == "infeasible":
