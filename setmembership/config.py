@@ -323,3 +323,8 @@ LP_SIFT_MIN_ROWS = 1000
 LP_SIFT_MAX_ROUNDS = 200
 
 __all__ += ["LP_SIFT_START", "LP_SIFT_ADD", "LP_SIFT_MIN_ROWS", "LP_SIFT_MAX_ROUNDS"]
+#: The same for the tie-break LP (``p = 2n + 1`` variables): start and added rows per round, times ``p``.
+LP_TIEBREAK_SIFT_START = 4
+LP_TIEBREAK_SIFT_ADD = 1000000
+
+__all__ += ["LP_TIEBREAK_SIFT_START", "LP_TIEBREAK_SIFT_ADD"]

@@ -159,6 +159,8 @@ class HalfspaceLP:
         start : LPSolution
             The Chebyshev LP's optimum (its basis and vertex start the primal simplex).
         """
+        from .. import config
+
         n = self.n
         p1, p = n + 1, 2 * n + 1
         me = 2 * n
@@ -180,19 +182,56 @@ class HalfspaceLP:
         basis = np.concatenate([basis, extra]).astype(np.int64)
         if (basis == n).any():  # the start holds the (artificial) upper bound of r: no vertex here
             basis = None
+        sol = self._tiebreak_warm(c, lo, up, E, hE, x1)
+        if sol is not None:
+            self.last_tiebreak = sol
+            return sol.z[:n] + 0.0
         if basis is None:
             sol = self.lp.solve(c, lo, up, E=E, hE=hE, mode=1)
         else:
             # the rows the tie-break can reach lie near the centre: start with the closest ones
             An, bn = self.rows
             slack = bn - An @ x1
-            k = min(slack.size, 4 * p)
+            k = min(slack.size, int(config.LP_TIEBREAK_SIFT_START) * p)
             near = np.argpartition(slack, k - 1)[:k] if k < slack.size else np.arange(slack.size)
-            sol = self.lp.solve_sifted(c, lo, up, E, hE, basis, near)
+            sol = self.lp.solve_sifted(c, lo, up, E, hE, basis, near, max_rounds=int(config.LP_SIFT_MAX_ROUNDS),
+                                       max_add=int(config.LP_TIEBREAK_SIFT_ADD) * p)
         self.last_tiebreak = sol
         if not (sol.certified and sol.status == "optimal" and sol.unique):
             return None
+        self.lp.store_basis("tiebreak", sol.basis, p, me)
         return sol.z[:n] + 0.0
+
+    def _tiebreak_warm(self, c, lo, up, E, hE, x1):
+        """The tie-break by the dual simplex from the last tie-break's optimal basis, or None.
+
+        Between two tie-breaks only right-hand sides change (``r_min``, the reference in
+        ``hE``) and rows are added, so the last optimal basis is still dual feasible: the
+        dual simplex from it, over a working set (its rows and those of least slack at
+        the Chebyshev point ``x1``), ends at the new optimum in a few pivots. Returns the
+        solution when it is certified on all rows and unique, else None (the primal
+        simplex from the Chebyshev vertex is then used).
+        """
+        from .. import config
+
+        p, me = c.shape[0], E.shape[0]
+        start = self.lp.stored_basis("tiebreak", p, me)
+        if start is None:
+            return None
+        if self.lp.m < config.LP_SIFT_MIN_ROWS:
+            sol = self.lp.solve(c, lo, up, E=E, hE=hE, start=start, mode=0)
+        else:
+            An, bn = self.rows
+            slack = bn - An @ x1
+            k = min(slack.size - 1, int(config.LP_TIEBREAK_SIFT_START) * p)
+            near = np.argpartition(slack, k)[:k]
+            sol = self.lp.solve_sifted(c, lo, up, E, hE, start, near, mode=0,
+                                       max_rounds=int(config.LP_SIFT_MAX_ROUNDS),
+                                       max_add=int(config.LP_TIEBREAK_SIFT_ADD) * p)
+        if not (sol.certified and sol.status == "optimal" and sol.unique):
+            return None
+        self.lp.store_basis("tiebreak", sol.basis, p, me)
+        return sol
 
     def _support_solve(self, c, lo, up, key, x0):
         """The support LP, over a working set of rows when there are many (``config.LP_SIFT_*``).
