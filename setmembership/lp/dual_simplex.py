@@ -714,6 +714,8 @@ class IncrementalLP:
         self.n_pivots = 0
         self.n_cold = 0
         self.sift_stats = []
+        #: changes whenever the rows or right-hand sides change (a cached answer is stale)
+        self.version = 0
 
     # ---------------------------------------------------------------- rows
     @property
@@ -750,6 +752,7 @@ class IncrementalLP:
         self._h[self.m:need] = h
         first = self.m
         self.m = need
+        self.version += 1
         return first
 
     def truncate(self, m):
@@ -763,6 +766,7 @@ class IncrementalLP:
         if m >= self.m:
             return
         self.m = m
+        self.version += 1
         self._bases = {k: b for k, b in self._bases.items() if not (b >= m).any()}
 
     def set_rhs(self, h):
@@ -776,6 +780,7 @@ class IncrementalLP:
         if h.shape != (self.m,):
             raise ValueError(f"h must have shape ({self.m},), got {h.shape}")
         self._h[:self.m] = h
+        self.version += 1
 
     def forget(self, key=None):
         """Forget the stored basis of ``key`` (all of them for ``None``).

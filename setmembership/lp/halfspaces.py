@@ -115,6 +115,11 @@ class HalfspaceLP:
             A box containing the set.
         """
         n = self.n
+        memo = getattr(self, "_cheb_memo", None)
+        if memo is not None and memo[0] is self.lp and memo[1] == self.lp.version and np.array_equal(memo[2], L) \
+                and np.array_equal(memo[3], U):
+            x, r, sol = memo[4]
+            return x.copy(), r, sol  # the same rows and box: the same certified answer
         c = np.zeros(n + 1)
         c[n] = 1.0
         sol = self.lp.solve(c, np.r_[L, -np.inf], np.r_[U, np.inf], key="chebyshev")
@@ -123,6 +128,8 @@ class HalfspaceLP:
         x = sol.z[:n] + 0.0
         r = self.radius_at(x)
         self.centre = (x, self.lp.m) if r >= 0 else None
+        self._cheb_memo = (self.lp, self.lp.version, np.array(L, dtype=float), np.array(U, dtype=float),
+                           (x.copy(), r, sol))
         return x, r, sol
 
     def interior_point(self, L, U):
