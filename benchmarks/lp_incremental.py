@@ -13,8 +13,13 @@
 3. predict_interval of the all-strips polytope at 10k strips x 64 parameters per row
    (a random 64-parameter linear model).
 
+4. The closed loops (``robot_scenario``, ``robot_controllers``): the LP and validated
+   controllers on the UR5 (1 s) and the Panda (0.6 s), real-time factor = measured
+   compute (centre computations plus feeding the strips) / simulated time, after a
+   short warm-up run of each (compilation and cache loading out of the timing).
+
 Targets: re-solve >= 100x faster than cold HiGHS (median); hull >= 20x;
-predict_interval <= 50 ms per row.
+predict_interval <= 50 ms per row; real-time factor <= 1.
 """
 
 import argparse
@@ -84,12 +89,34 @@ def replay(est, phi, lo, hi):
     return H, np.array(ours), np.array(sizes), np.array(radii)
 
 
+def closed_loops(runs):
+    """``[(robot, controller, t_final, real-time factor, falsifications, HiGHS fallbacks)]``."""
+    from setmembership.plants.urdf import URDFArm
+    from setmembership.robot import _metrics, robot_controllers, robot_scenario
+    from setmembership.simulate import simulate
+
+    out = []
+    for robot, t_final in runs:
+        arm = URDFArm.from_example(robot)
+        for name in ("lp", "validated"):
+            for t in (0.52, t_final):  # warm-up (past the load switch at 0.5 s), then the measurement
+                sc = robot_scenario(arm, t_final=t)
+                ctrl = robot_controllers(arm, sc)[name]
+                res = simulate(sc, ctrl)
+            m = _metrics(name, res, ctrl, t_final)
+            est = ctrl.estimator
+            pe = getattr(est, "polytope_estimator", est)
+            out.append((robot, name, t_final, m["real_time_factor"], m["falsifications"], pe.n_lp_fallbacks))
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--samples", type=int, default=1000)
     ap.add_argument("--highs-resolves", type=int, default=25)
     ap.add_argument("--predict-strips", type=int, default=10000)
     ap.add_argument("--predict-rows", type=int, default=10)
+    ap.add_argument("--no-closed-loop", action="store_true", help="skip the closed-loop real-time factors")
     args = ap.parse_args(argv)
     from setmembership import config
 
@@ -177,6 +204,12 @@ def main(argv=None):
     for name, a, b, note in rows:
         bs = "" if np.isnan(b) else f"{b:9.2f}"
         print(f"{name:58s} {a:11.2f} {bs:>9s}  {note}")
+    if not args.no_closed_loop:
+        print()
+        print(f"{'closed loop':32s} {'real-time factor':>17s} {'falsifications':>15s} {'HiGHS fallbacks':>16s}"
+              "  (target: factor <= 1)")
+        for robot, name, t_final, rtf, nf, nfb in closed_loops([("ur5", 1.0), ("panda", 0.6)]):
+            print(f"{robot + ' ' + name + f' {t_final:g} s':32s} {rtf:17.2f} {nf:15d} {nfb:16d}")
 
 
 if __name__ == "__main__":

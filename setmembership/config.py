@@ -328,3 +328,8 @@ LP_TIEBREAK_SIFT_START = 4
 LP_TIEBREAK_SIFT_ADD = 1000000
 
 __all__ += ["LP_TIEBREAK_SIFT_START", "LP_TIEBREAK_SIFT_ADD"]
+#: Rows that were binding at earlier support optima stay in the support LPs' working set
+#: (at most ``LP_SIFT_HOT * p`` of them).
+LP_SIFT_HOT = 8
+
+__all__ += ["LP_SIFT_HOT"]

@@ -229,3 +229,31 @@ def test_paper_loop_decides_like_highs(monkeypatch):
     assert est_h.n_lp_fallbacks > est_inc.n_lp_fallbacks
     np.testing.assert_array_equal(res_inc.falsification_times, res_h.falsification_times)
     np.testing.assert_allclose(res_inc.theta, res_h.theta, rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["lp", "validated"])
+def test_ur5_loop_decides_like_highs(monkeypatch, name):
+    """UR5 (pinocchio), 0.55 s, past the load switch at 0.5 s: the LP and validated controllers falsify at
+    the same samples and put the same parameters in the loop with the incremental LP as with every LP by
+    HiGHS (nothing certifiable)."""
+    pytest.importorskip("pinocchio")
+    from setmembership.plants.urdf import URDFArm
+    from setmembership.robot import robot_controllers, robot_scenario
+    from setmembership.simulate import simulate
+
+    arm = URDFArm.from_example("ur5")
+    sc = robot_scenario(arm, t_final=0.55)
+
+    def run():
+        ctrl = robot_controllers(arm, sc)[name]
+        est = ctrl.estimator
+        return simulate(sc, ctrl), getattr(est, "polytope_estimator", est)
+
+    res_inc, est_inc = run()
+    with monkeypatch.context() as mp:
+        mp.setattr(config, "LP_PRIMAL_RTOL", -1.0)            # nothing certified: every LP by HiGHS
+        res_h, est_h = run()
+    assert res_inc.falsification_times.size > 5
+    assert est_h.n_lp_fallbacks > est_inc.n_lp_fallbacks
+    np.testing.assert_array_equal(res_inc.falsification_times, res_h.falsification_times)
+    np.testing.assert_allclose(res_inc.theta, res_h.theta, rtol=1e-6, atol=1e-6)

@@ -713,7 +713,6 @@ class IncrementalLP:
         self.n_solves = 0
         self.n_pivots = 0
         self.n_cold = 0
-        self.sift_stats = []
         #: changes whenever the rows or right-hand sides change (a cached answer is stale)
         self.version = 0
 
@@ -947,6 +946,9 @@ class IncrementalLP:
             Start there instead (``start`` None), as in :meth:`solve`.
         key : hashable, optional
             Where the certified optimal basis is stored.
+        max_add : int, optional
+            At most this many violated rows (the most violated, relatively) are added per
+            round (all of them when None).
         """
         from .. import config
 
@@ -985,7 +987,6 @@ class IncrementalLP:
             if max_add is not None and new.size > max_add:
                 rel = (Gz[new] - h[new]) / (1.0 + np.abs(h[new]))
                 new = new[np.argpartition(-rel, max_add - 1)[:max_add]]
-            self.sift_stats.append((sub.size, new.size, sol.pivots))
             pos[new] = sub.size + np.arange(new.size)
             sub = np.concatenate([sub, new])
             tmp.add_rows(G[new], h[new])

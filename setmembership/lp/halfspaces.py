@@ -258,12 +258,20 @@ class HalfspaceLP:
         slack = bn - An @ x0
         k = min(slack.size - 1, int(config.LP_SIFT_START) * p)
         near = np.argpartition(slack, k)[:k]
+        hot = getattr(self, "_hot", None)
+        if hot is not None and hot[0] is lp:
+            near = np.union1d(near, hot[1][hot[1] < lp.m])
         E0 = np.zeros((0, p))
         sol = lp.solve_sifted(c, lo, up, E0, np.zeros(0), start, near, mode=0 if start is None else 2,
                               max_rounds=int(config.LP_SIFT_MAX_ROUNDS), key=key,
                               max_add=int(config.LP_SIFT_ADD) * p)
         if not sol.certified:
             sol = lp.solve(c, lo, up, key=key, free_point=np.r_[x0, 0.0])
+        elif sol.status == "optimal":
+            # rows binding at one support optimum are often binding at the next: keep (the latest of) them
+            rows = sol.basis[sol.basis >= 2 * p] - 2 * p
+            prev = hot[1] if hot is not None and hot[0] is lp else np.zeros(0, dtype=np.int64)
+            self._hot = (lp, np.union1d(prev, rows)[-int(config.LP_SIFT_HOT) * p:])
         return sol
 
     def support(self, d, L, U, key=None):
