@@ -340,3 +340,27 @@ IDENTIFY_EXACT_ROWS = 14
 __all__ += ["COULOMB_DEAD_BAND", "IDENTIFY_CUTOFF_HZ", "IDENTIFY_FILTER_ORDER", "IDENTIFY_EDGE_PERIODS",
             "IDENTIFY_RATE_PER_CUTOFF", "IDENTIFY_MARGIN", "IDENTIFY_SPLIT", "IDENTIFY_PRIOR_RELATIVE",
             "IDENTIFY_PRIOR_ABSOLUTE", "IDENTIFY_EXACT_ROWS"]
+
+#: Working set (sifting) of the incremental LP's support and tie-break LPs: the LP is
+#: first solved over the ``LP_SIFT_START * p`` stored rows of least slack at the current
+#: interior point (``p`` variables), then at most ``LP_SIFT_ADD * p`` of the rows its
+#: optimum violates (the most violated) are added and it is solved again from its last
+#: basis, until no stored row is violated; the answer is certified on all rows. Below
+#: ``LP_SIFT_MIN_ROWS`` stored rows the whole LP is solved directly.
+LP_SIFT_START = 16
+LP_SIFT_ADD = 8
+LP_SIFT_MIN_ROWS = 1000
+#: Rounds of adding violated rows before the whole LP is solved instead.
+LP_SIFT_MAX_ROUNDS = 200
+
+__all__ += ["LP_SIFT_START", "LP_SIFT_ADD", "LP_SIFT_MIN_ROWS", "LP_SIFT_MAX_ROUNDS"]
+#: The same for the tie-break LP (``p = 2n + 1`` variables): start and added rows per round, times ``p``.
+LP_TIEBREAK_SIFT_START = 4
+LP_TIEBREAK_SIFT_ADD = 1000000
+
+__all__ += ["LP_TIEBREAK_SIFT_START", "LP_TIEBREAK_SIFT_ADD"]
+#: Rows that were binding at earlier support optima stay in the support LPs' working set
+#: (at most ``LP_SIFT_HOT * p`` of them).
+LP_SIFT_HOT = 8
+
+__all__ += ["LP_SIFT_HOT"]

@@ -713,6 +713,8 @@ class IncrementalLP:
         self.n_solves = 0
         self.n_pivots = 0
         self.n_cold = 0
+        #: changes whenever the rows or right-hand sides change (a cached answer is stale)
+        self.version = 0
 
     # ---------------------------------------------------------------- rows
     @property
@@ -749,6 +751,7 @@ class IncrementalLP:
         self._h[self.m:need] = h
         first = self.m
         self.m = need
+        self.version += 1
         return first
 
     def truncate(self, m):
@@ -762,6 +765,7 @@ class IncrementalLP:
         if m >= self.m:
             return
         self.m = m
+        self.version += 1
         self._bases = {k: b for k, b in self._bases.items() if not (b >= m).any()}
 
     def set_rhs(self, h):
@@ -775,6 +779,7 @@ class IncrementalLP:
         if h.shape != (self.m,):
             raise ValueError(f"h must have shape ({self.m},), got {h.shape}")
         self._h[:self.m] = h
+        self.version += 1
 
     def forget(self, key=None):
         """Forget the stored basis of ``key`` (all of them for ``None``).
@@ -919,7 +924,8 @@ class IncrementalLP:
             self.store_basis(key, sol.basis, p, me)
         return sol
 
-    def solve_sifted(self, c, lower, upper, E, hE, start, near, mode=1, max_rounds=20, free_point=None, key=None):
+    def solve_sifted(self, c, lower, upper, E, hE, start, near, mode=1, max_rounds=20, free_point=None, key=None,
+                     max_add=None):
         """:meth:`solve` from ``start`` over the rows ``near`` first, adding the rows its answer violates.
 
         The LP over a subset of the rows is a relaxation: when its optimum satisfies
@@ -940,6 +946,9 @@ class IncrementalLP:
             Start there instead (``start`` None), as in :meth:`solve`.
         key : hashable, optional
             Where the certified optimal basis is stored.
+        max_add : int, optional
+            At most this many violated rows (the most violated, relatively) are added per
+            round (all of them when None).
         """
         from .. import config
 
@@ -968,11 +977,16 @@ class IncrementalLP:
                 break
             z = sol.z
             Gz = G @ z[:self.ps]
-            viol = Gz - h > config.LP_PRICE_RTOL * (1.0 + np.abs(h) + np.abs(G) @ np.abs(z[:self.ps]))
-            viol[sub] = False
-            if not viol.any():
+            tol = config.LP_PRICE_RTOL
+            new = np.flatnonzero(Gz - h > 0.5 * tol * (1.0 + np.abs(h)))  # screen, then the exact test
+            if new.size:
+                new = new[Gz[new] - h[new] > tol * (1.0 + np.abs(h[new]) + np.abs(G[new]) @ np.abs(z[:self.ps]))]
+                new = new[pos[new] < 0]
+            if not new.size:
                 break
-            new = np.flatnonzero(viol)
+            if max_add is not None and new.size > max_add:
+                rel = (Gz[new] - h[new]) / (1.0 + np.abs(h[new]))
+                new = new[np.argpartition(-rel, max_add - 1)[:max_add]]
             pos[new] = sub.size + np.arange(new.size)
             sub = np.concatenate([sub, new])
             tmp.add_rows(G[new], h[new])

@@ -115,6 +115,11 @@ class HalfspaceLP:
             A box containing the set.
         """
         n = self.n
+        memo = getattr(self, "_cheb_memo", None)
+        if memo is not None and memo[0] is self.lp and memo[1] == self.lp.version and np.array_equal(memo[2], L) \
+                and np.array_equal(memo[3], U):
+            x, r, sol = memo[4]
+            return x.copy(), r, sol  # the same rows and box: the same certified answer
         c = np.zeros(n + 1)
         c[n] = 1.0
         sol = self.lp.solve(c, np.r_[L, -np.inf], np.r_[U, np.inf], key="chebyshev")
@@ -123,6 +128,8 @@ class HalfspaceLP:
         x = sol.z[:n] + 0.0
         r = self.radius_at(x)
         self.centre = (x, self.lp.m) if r >= 0 else None
+        self._cheb_memo = (self.lp, self.lp.version, np.array(L, dtype=float), np.array(U, dtype=float),
+                           (x.copy(), r, sol))
         return x, r, sol
 
     def interior_point(self, L, U):
@@ -159,6 +166,8 @@ class HalfspaceLP:
         start : LPSolution
             The Chebyshev LP's optimum (its basis and vertex start the primal simplex).
         """
+        from .. import config
+
         n = self.n
         p1, p = n + 1, 2 * n + 1
         me = 2 * n
@@ -180,19 +189,90 @@ class HalfspaceLP:
         basis = np.concatenate([basis, extra]).astype(np.int64)
         if (basis == n).any():  # the start holds the (artificial) upper bound of r: no vertex here
             basis = None
+        sol = self._tiebreak_warm(c, lo, up, E, hE, x1)
+        if sol is not None:
+            self.last_tiebreak = sol
+            return sol.z[:n] + 0.0
         if basis is None:
             sol = self.lp.solve(c, lo, up, E=E, hE=hE, mode=1)
         else:
             # the rows the tie-break can reach lie near the centre: start with the closest ones
             An, bn = self.rows
             slack = bn - An @ x1
-            k = min(slack.size, 4 * p)
+            k = min(slack.size, int(config.LP_TIEBREAK_SIFT_START) * p)
             near = np.argpartition(slack, k - 1)[:k] if k < slack.size else np.arange(slack.size)
-            sol = self.lp.solve_sifted(c, lo, up, E, hE, basis, near)
+            sol = self.lp.solve_sifted(c, lo, up, E, hE, basis, near, max_rounds=int(config.LP_SIFT_MAX_ROUNDS),
+                                       max_add=int(config.LP_TIEBREAK_SIFT_ADD) * p)
         self.last_tiebreak = sol
         if not (sol.certified and sol.status == "optimal" and sol.unique):
             return None
+        self.lp.store_basis("tiebreak", sol.basis, p, me)
         return sol.z[:n] + 0.0
+
+    def _tiebreak_warm(self, c, lo, up, E, hE, x1):
+        """The tie-break by the dual simplex from the last tie-break's optimal basis, or None.
+
+        Between two tie-breaks only right-hand sides change (``r_min``, the reference in
+        ``hE``) and rows are added, so the last optimal basis is still dual feasible: the
+        dual simplex from it, over a working set (its rows and those of least slack at
+        the Chebyshev point ``x1``), ends at the new optimum in a few pivots. Returns the
+        solution when it is certified on all rows and unique, else None (the primal
+        simplex from the Chebyshev vertex is then used).
+        """
+        from .. import config
+
+        p, me = c.shape[0], E.shape[0]
+        start = self.lp.stored_basis("tiebreak", p, me)
+        if start is None:
+            return None
+        if self.lp.m < config.LP_SIFT_MIN_ROWS:
+            sol = self.lp.solve(c, lo, up, E=E, hE=hE, start=start, mode=0)
+        else:
+            An, bn = self.rows
+            slack = bn - An @ x1
+            k = min(slack.size - 1, int(config.LP_TIEBREAK_SIFT_START) * p)
+            near = np.argpartition(slack, k)[:k]
+            sol = self.lp.solve_sifted(c, lo, up, E, hE, start, near, mode=0,
+                                       max_rounds=int(config.LP_SIFT_MAX_ROUNDS),
+                                       max_add=int(config.LP_TIEBREAK_SIFT_ADD) * p)
+        if not (sol.certified and sol.status == "optimal" and sol.unique):
+            return None
+        self.lp.store_basis("tiebreak", sol.basis, p, me)
+        return sol
+
+    def _support_solve(self, c, lo, up, key, x0):
+        """The support LP, over a working set of rows when there are many (``config.LP_SIFT_*``).
+
+        The start is the basis stored under ``key`` (primal simplex) or else the bounds
+        (dual simplex); the working set is the rows of least slack at ``x0`` (or at the
+        start's vertex) and the rows of the start.
+        """
+        from .. import config
+
+        lp = self.lp
+        p = c.shape[0]
+        if lp.m < config.LP_SIFT_MIN_ROWS or x0 is None:
+            return lp.solve(c, lo, up, key=key, free_point=None if x0 is None else np.r_[x0, 0.0])
+        start = lp.stored_basis(key, p, 0)
+        An, bn = self.rows
+        slack = bn - An @ x0
+        k = min(slack.size - 1, int(config.LP_SIFT_START) * p)
+        near = np.argpartition(slack, k)[:k]
+        hot = getattr(self, "_hot", None)
+        if hot is not None and hot[0] is lp:
+            near = np.union1d(near, hot[1][hot[1] < lp.m])
+        E0 = np.zeros((0, p))
+        sol = lp.solve_sifted(c, lo, up, E0, np.zeros(0), start, near, mode=0 if start is None else 2,
+                              max_rounds=int(config.LP_SIFT_MAX_ROUNDS), key=key,
+                              max_add=int(config.LP_SIFT_ADD) * p)
+        if not sol.certified:
+            sol = lp.solve(c, lo, up, key=key, free_point=np.r_[x0, 0.0])
+        elif sol.status == "optimal":
+            # rows binding at one support optimum are often binding at the next: keep (the latest of) them
+            rows = sol.basis[sol.basis >= 2 * p] - 2 * p
+            prev = hot[1] if hot is not None and hot[0] is lp else np.zeros(0, dtype=np.int64)
+            self._hot = (lp, np.union1d(prev, rows)[-int(config.LP_SIFT_HOT) * p:])
+        return sol
 
     def support(self, d, L, U, key=None):
         r"""Certified ``max d'x``: ``(cert, x, solution)`` or ``None`` (not certified).
@@ -214,7 +294,7 @@ class HalfspaceLP:
         lo, up = np.r_[L, 0.0], np.r_[U, 0.0]
         x0 = self.interior_point(L, U)
         key = key if key is not None else "support"
-        sol = self.lp.solve(c, lo, up, key=key, free_point=None if x0 is None else np.r_[x0, 0.0])
+        sol = self._support_solve(c, lo, up, key, x0)
         if not sol.certified:
             return None
         if sol.status == "infeasible":
