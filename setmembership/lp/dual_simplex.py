@@ -478,6 +478,9 @@ def simplex(G, h, m, E, hE, lo, up, c, basis, Binv, z, lam, inb, work, mode, max
         Out: ``info[0]`` the entering code of an infeasibility proof (``v`` in
         ``info[2:]``), or the leaving position of an unbounded ray (ray in ``info[2:]``).
     """
+    # One function on purpose: the dual and the primal iterations share the basis inverse, its
+    # product-form updates and refactorisation, and the pricing scans over the stored rows; the
+    # ratio tests and the refactorisation are separate kernels, what stays is the pivot loop.
     p = c.shape[0]
     ps = G.shape[1]
     me = E.shape[0]
