@@ -410,8 +410,11 @@ def _lp_flops(res):
     ``2 K c`` flops (dense pricing and ratio test). The Chebyshev LP has
     ``c = n + 1 = 5`` columns, the tie-break LP ``2 n + 1 = 9``; we charge
     ``2 K 7`` per iteration (HiGHS reports the iterations of both stages together),
-    with ``K = 8 + 2 m`` rows and ``m`` the strips stored since the last reset.
-    An order-of-magnitude estimate: HiGHS does not count its flops.
+    with ``K = 8 + 2 m`` rows and ``m`` the strips stored since the last reset,
+    plus one more such pass per computation for the certificate (the
+    incremental LP checks its answer against every stored row; a warm start
+    may need no pivot at all). An order-of-magnitude estimate: neither HiGHS
+    nor the compiled simplex counts its flops.
     """
     cc = res.centre_costs
     if cc["time"].size == 0:
@@ -420,7 +423,7 @@ def _lp_flops(res):
     k = np.clip(np.rint(cc["time"] / res.scenario.sample_time).astype(np.int64), 0, rows.size - 1)
     K = 8.0 + 2.0 * rows[k]
     its = np.maximum(cc["iterations"], 0).astype(float)
-    return its * 2.0 * K * 7.0
+    return (its + 1.0) * 2.0 * K * 7.0
 
 
 def run_metrics(spec, res, extra):
