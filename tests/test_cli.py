@@ -54,6 +54,7 @@ def test_unknown_subcommand_fails():
     assert exc.value.code != 0
 
 
+@pytest.mark.long
 def test_quick_reproduce_writes_every_file(quick_run):
     code, out = quick_run
     assert code == 0
@@ -65,6 +66,7 @@ def test_quick_reproduce_writes_every_file(quick_run):
             assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.long
 def test_quick_metrics_are_sane(quick_run):
     _, out = quick_run
     text = (out / "metrics.json").read_text()
@@ -98,6 +100,7 @@ def test_quick_metrics_are_sane(quick_run):
     assert all(math.isfinite(r["wall_time_s"]) for r in runs if r["wall_time_s"] is not None)
 
 
+@pytest.mark.long
 def test_quick_metrics_have_units(quick_run):
     _, out = quick_run
     m = json.loads((out / "metrics.json").read_text())
@@ -117,6 +120,7 @@ def test_quick_metrics_have_units(quick_run):
         assert k in units and isinstance(m[k], (int, float))
 
 
+@pytest.mark.long
 def test_quick_report_has_claims_table(quick_run):
     _, out = quick_run
     text = (out / "report.md").read_text()
@@ -362,6 +366,7 @@ def test_output_under_a_missing_root_is_created(tmp_path):
     assert _leftovers(out.parent) == []
 
 
+@pytest.mark.long
 def test_user_text_has_no_in_house_words(quick_run, capsys):
     _, out = quick_run
     texts = [(out / "report.md").read_text()]

@@ -180,6 +180,7 @@ def drift_walk():
                          executor=SerialExecutor())
 
 
+@pytest.mark.long
 def test_compare_drift_every_estimator_with_a_drift_step_contains_the_exact_set(drift_walk):
     from setmembership.compare import DRIFT_ESTIMATORS, _import
 

@@ -342,6 +342,7 @@ def test_ellipsoidal_drift_kernel_statuses_leave_the_factor_as_it_was():
         assert np.array_equal(huge, hb)
 
 
+@pytest.mark.long
 def test_ellipsoidal_drift_kernels_run_inside_a_users_njit_loop():
     import numba
 

@@ -96,7 +96,7 @@ def same_state(a, b):
 
 
 # ---------------------------------------------------------------- soundness
-@pytest.mark.parametrize("name", RECURSIVE)
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.long) if n == "exact" else n for n in RECURSIVE])
 @pytest.mark.parametrize("kind", KINDS)
 @pytest.mark.parametrize("batch", [False, True])
 def test_a_random_walk_inside_the_drift_set_is_never_lost_over_1e5_samples(name, kind, batch):

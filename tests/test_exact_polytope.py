@@ -40,7 +40,7 @@ def same_points(P, Q, tol):
         assert np.abs(P - q).max(axis=1).min() <= tol
 
 
-@pytest.mark.parametrize("n,N", [(1, 20), (2, 40), (3, 40), (4, 25)])
+@pytest.mark.parametrize("n,N", [(1, 20), (2, 40), (3, 40), pytest.param(4, 25, marks=pytest.mark.long)])
 def test_vertices_and_facets_are_those_of_the_exact_set(n, N):
     rng = np.random.default_rng(n)
     theta, Phi, y = data(rng, n, N, bound=0.5)

@@ -38,7 +38,12 @@ def test_every_tutorial_output_block_is_marked():
             assert page.name in marked, f"{page}: an '## Output' section without an <!-- output: ... --> block"
 
 
-@pytest.mark.parametrize("block", BLOCKS, ids=[b.where for b in BLOCKS])
+# the examples that take longest (the drift sets and the comparisons) run with the long tests
+_LONG_PAGES = ("docs/drift.md", "docs/tutorials/compare.md")
+
+
+@pytest.mark.parametrize("block", [pytest.param(b, marks=pytest.mark.long) if b.where.split(":")[0] in _LONG_PAGES
+                                   else b for b in BLOCKS], ids=[b.where for b in BLOCKS])
 def test_output_block_matches_the_example(block):
     problems = check_examples.compare(block.text, _output(block), block.rtol, block.timing_columns)
     assert not problems, (f"{block.where}: the block differs from what {block.script} prints "

@@ -151,6 +151,7 @@ def single_link_scenario(plant=None):
                     disturbance_frequency=7.0)
 
 
+@pytest.mark.long
 def test_single_link_closed_loop_compiled_and_python_loops_agree():
     sc = single_link_scenario()
     assert compiled_plant(sc.plant) and sc.q0.shape == (1,)

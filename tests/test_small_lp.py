@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from setmembership import Box, ExactPolytopeEstimator, ParallelotopeEstimator, _small_lp, config
-from setmembership._scipy import chebyshev_lp, linprog, row_norms, tiebreak_lp
+from setmembership import Box, ExactPolytopeEstimator, ParallelotopeEstimator, config
+from setmembership.lp import dense as _small_lp
+from setmembership.lp.highs import chebyshev_lp, linprog, row_norms, tiebreak_lp
 
 
 def highs(c, A, b):
