@@ -51,7 +51,7 @@ __all__ = ["main", "build_parser", "ProgressBar"]
 _PROG = "setmembership"
 
 #: The message shown when numba is about to compile (a cold cache).
-COMPILING_MESSAGE = "compiling numba kernels (first run only: about half a minute on 2 cores)..."
+COMPILING_MESSAGE = "compiling numba kernels (first run only: about a minute on 2 cores)..."
 
 
 class ProgressBar:
