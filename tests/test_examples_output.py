@@ -45,6 +45,8 @@ _LONG_PAGES = ("docs/drift.md", "docs/tutorials/compare.md")
 @pytest.mark.parametrize("block", [pytest.param(b, marks=pytest.mark.long) if b.where.split(":")[0] in _LONG_PAGES
                                    else b for b in BLOCKS], ids=[b.where for b in BLOCKS])
 def test_output_block_matches_the_example(block):
+    if "URDFArm" in (check_examples.ROOT / block.script).read_text(encoding="utf-8"):
+        pytest.importorskip("pinocchio", reason="the example needs the extra 'robots' (Pinocchio)")
     problems = check_examples.compare(block.text, _output(block), block.rtol, block.timing_columns)
     assert not problems, (f"{block.where}: the block differs from what {block.script} prints "
                           "(regenerate: python docs/check_examples.py --write):\n" + "\n".join(problems))
