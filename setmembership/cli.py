@@ -173,9 +173,12 @@ class _CompileNotice:
 
         notice = self
         stack = []
+        pid = os.getpid()
 
         class _Listener(event.Listener):
             def on_start(self, ev):
+                if os.getpid() != pid:  # a forked worker inherited the listener: only this process speaks
+                    return
                 if not notice.said:
                     notice.said = True
                     notice.write(COMPILING_MESSAGE)
@@ -189,6 +192,8 @@ class _CompileNotice:
                     stack.append(None)
 
             def on_end(self, ev):
+                if os.getpid() != pid:
+                    return
                 top = stack.pop() if stack else None
                 if top is not None:
                     notice.seconds[top[0]] += time.perf_counter() - top[1]
