@@ -37,7 +37,7 @@ from ..lp.highs import row_norms
 from .._validation import (as_float_array, as_nonnegative_scalar, as_real_scalar, as_regressors,
                            as_vector, first_bad_row, one_bound, raise_invalid_row)
 from ..sets.drift import as_drift_set
-from .base import DriftOption
+from .base import DriftOption, prior_from_pair
 from .base import drift_option as _drift_option
 from ..status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
 
@@ -63,8 +63,8 @@ def _check_inflation(inflation):
 
 def _prior_box(prior, upper=None):
     """``(lower, upper)`` of a prior: a Box, anything with ``interval_hull()``, or two vectors."""
-    if upper is None and isinstance(prior, tuple) and len(prior) == 2 and all(np.ndim(v) == 1 for v in prior):
-        prior, upper = prior  # a (lower, upper) pair
+    if upper is None:
+        prior = prior_from_pair(prior)  # a (lower, upper) pair becomes a Box
     if upper is not None:
         lower = as_vector(prior, "lower")
         upper = as_vector(upper, "upper", lower.shape[0])

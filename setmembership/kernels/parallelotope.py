@@ -448,6 +448,17 @@ def _drift_invalid(kind, delta, W):
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _drift_is_zero(kind, delta):
+    # a box of zero half-widths (checked valid, so non-negative): the drift step changes nothing
+    if kind != DRIFT_BOX:
+        return False
+    total = 0.0
+    for j in range(delta.shape[0]):
+        total += delta[j]
+    return total == 0.0
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _drift_support(r, kind, delta, W, guard):
     # certified upper bound of the drift set's support along r: |r|' delta, or sqrt(r' W r)
     n = r.shape[0]
@@ -517,12 +528,8 @@ def par_predict(R, lo, hi, M, H, kind, delta, W, work):
     n = lo.shape[0]
     if _drift_invalid(kind, delta, W):
         return INVALID_INPUT
-    if kind == DRIFT_BOX:
-        total = 0.0
-        for j in range(n):
-            total += delta[j]
-        if total == 0.0:
-            return NO_INFORMATION
+    if _drift_is_zero(kind, delta):
+        return NO_INFORMATION
     guard = _ROUNDING_GUARD * (n + 2) * _UNIT_ROUNDOFF
     s = work[0:n]
     for k in range(n):

@@ -920,7 +920,7 @@ def set_box(lower, upper, vcap, n_words):
 # The drift step (time-varying parameters): every facet moves out by the drift
 # set's support along its normal.
 
-from .parallelotope import DRIFT_BOX, _drift_invalid, _drift_support  # noqa: E402
+from .parallelotope import _drift_invalid, _drift_is_zero, _drift_support  # noqa: E402
 
 __all__ += ["vp_shift"]
 
@@ -982,12 +982,8 @@ def vp_shift(V, inc, meta, A, b, alive, vmax, kind, delta, W, bnew, Vb, work, va
     F = A.shape[0]
     if _drift_invalid(kind, delta, W):
         return INVALID_INPUT
-    if kind == DRIFT_BOX:
-        total = 0.0
-        for j in range(n):
-            total += delta[j]
-        if total == 0.0:
-            return NO_INFORMATION
+    if _drift_is_zero(kind, delta):
+        return NO_INFORMATION
     guard = _ROUNDING_GUARD * (n + 2) * _UNIT_ROUNDOFF
     for f in range(F):
         bnew[f] = b[f]

@@ -177,6 +177,40 @@ def _pivot(Binv, v, kk, p):
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _fixed_violation(code, G, h, E, hE, lo, up, z, p, ps, me):
+    # relative violation (t - f) / (1 + |f| + |n|'|z|) of a bound or extra row (code < 2p + me);
+    # -inf for a bound at infinity (no constraint)
+    f = constraint_rhs(code, lo, up, hE, h, p, me)
+    if not abs(f) < math.inf:
+        return -math.inf
+    t = constraint_dot(code, z, G, E, p, ps, me)
+    a = 0.0
+    if code < 2 * p:
+        a = abs(z[code % p])
+    else:
+        for j in range(p):
+            a += abs(E[code - 2 * p, j] * z[j])
+    return (t - f) / (1.0 + abs(f) + a)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _row_violation(G, h, i, z, ps, tol):
+    # relative violation of stored row i, as _fixed_violation's; -inf when a cheap screen shows it
+    # is not above tol (most rows: the exact relative value is formed only for the others)
+    f = h[i]
+    t = _rowdot(G, i, z, ps)
+    if not t - f > tol * (1.0 + abs(f)) * 0.5:
+        return -math.inf
+    t = 0.0
+    a = 0.0
+    for j in range(ps):
+        g = G[i, j] * z[j]
+        t += g
+        a += abs(g)
+    return (t - f) / (1.0 + abs(f) + a)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _price(G, h, m, E, hE, lo, up, z, inb, p, ps, me, tol, bland):
     # most violated constraint outside the basis (relative violation > tol); Bland: the smallest code
     best = tol
@@ -184,17 +218,7 @@ def _price(G, h, m, E, hE, lo, up, z, inb, p, ps, me, tol, bland):
     for code in range(2 * p + me):
         if inb[code]:
             continue
-        f = constraint_rhs(code, lo, up, hE, h, p, me)
-        if not abs(f) < math.inf:
-            continue
-        t = constraint_dot(code, z, G, E, p, ps, me)
-        a = 0.0
-        if code < 2 * p:
-            a = abs(z[code % p])
-        else:
-            for j in range(p):
-                a += abs(E[code - 2 * p, j] * z[j])
-        e = (t - f) / (1.0 + abs(f) + a)
+        e = _fixed_violation(code, G, h, E, hE, lo, up, z, p, ps, me)
         if e > best:
             best = e
             q = code
@@ -204,17 +228,7 @@ def _price(G, h, m, E, hE, lo, up, z, inb, p, ps, me, tol, bland):
     for i in range(m):
         if inb[off + i]:
             continue
-        f = h[i]
-        t = _rowdot(G, i, z, ps)
-        if not t - f > tol * (1.0 + abs(f)) * 0.5:  # screen: below this it is no candidate
-            continue
-        t = 0.0
-        a = 0.0
-        for j in range(ps):
-            g = G[i, j] * z[j]
-            t += g
-            a += abs(g)
-        e = (t - f) / (1.0 + abs(f) + a)
+        e = _row_violation(G, h, i, z, ps, tol)
         if e > best:
             best = e
             q = off + i
@@ -249,34 +263,14 @@ def _price_dse(G, h, m, E, hE, lo, up, z, inb, p, ps, me, tol, Binv, cand, vals,
     for code in range(2 * p + me):
         if inb[code]:
             continue
-        f = constraint_rhs(code, lo, up, hE, h, p, me)
-        if not abs(f) < math.inf:
-            continue
-        t = constraint_dot(code, z, G, E, p, ps, me)
-        a = 0.0
-        if code < 2 * p:
-            a = abs(z[code % p])
-        else:
-            for j in range(p):
-                a += abs(E[code - 2 * p, j] * z[j])
-        e = (t - f) / (1.0 + abs(f) + a)
+        e = _fixed_violation(code, G, h, E, hE, lo, up, z, p, ps, me)
         if e > tol:
             cnt = _keep_top(cand, vals, cnt, K, code, e)
     off = 2 * p + me
     for i in range(m):
         if inb[off + i]:
             continue
-        f = h[i]
-        t = _rowdot(G, i, z, ps)
-        if not t - f > tol * (1.0 + abs(f)) * 0.5:  # screen: below this it is no candidate
-            continue
-        t = 0.0
-        a = 0.0
-        for j in range(ps):
-            g = G[i, j] * z[j]
-            t += g
-            a += abs(g)
-        e = (t - f) / (1.0 + abs(f) + a)
+        e = _row_violation(G, h, i, z, ps, tol)
         if e > tol:
             cnt = _keep_top(cand, vals, cnt, K, off + i, e)
     q = -1
