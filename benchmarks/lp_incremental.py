@@ -30,7 +30,7 @@ import numpy as np
 
 def ur5_strips(n_samples):
     from setmembership.plants.urdf import URDFArm
-    from setmembership.robot import robot_controllers, robot_scenario
+    from setmembership.experiments.robot import robot_controllers, robot_scenario
     from setmembership.simulate import simulate
 
     arm = URDFArm.from_example("ur5")
@@ -92,7 +92,7 @@ def replay(est, phi, lo, hi):
 def closed_loops(runs):
     """``[(robot, controller, t_final, real-time factor, falsifications, HiGHS fallbacks)]``."""
     from setmembership.plants.urdf import URDFArm
-    from setmembership.robot import _metrics, robot_controllers, robot_scenario
+    from setmembership.experiments.robot import _metrics, robot_controllers, robot_scenario
     from setmembership.simulate import simulate
 
     out = []

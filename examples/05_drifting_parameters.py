@@ -103,7 +103,7 @@ def ellipsoidal_bound(n, N, bound, lower, upper):
 
 
 def compare_table(delta):
-    from setmembership.compare import SerialExecutor, compare_drift, render_drift_table
+    from setmembership.experiments.compare import SerialExecutor, compare_drift, render_drift_table
 
     print(render_drift_table(compare_drift(drift=delta, trials=5, executor=SerialExecutor())))
 

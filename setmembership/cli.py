@@ -5,19 +5,19 @@ Sub-commands:
 * ``setmembership reproduce [--out results] [--quick] [--workers K]`` -- the
   simulation of Tsao and Safonov's paper for every controller and actuator,
   with figures, ``metrics.json`` and ``report.md``
-  (:func:`setmembership.paper.reproduce`);
+  (:func:`setmembership.experiments.paper.reproduce`);
 * ``setmembership compare --plant arx|arm [--trials N] [--samples N] [--noise X]
   [--out DIR] [--workers K]`` -- ellipsoid against exact polytope over random
-  trials (:func:`setmembership.compare.compare`); with ``--drift DELTA
+  trials (:func:`setmembership.experiments.compare.compare`); with ``--drift DELTA
   [--motion walk|ramp] [--plant regression|arm]`` every estimator with a drift
   step against the exact set of a drifting parameter
-  (:func:`setmembership.compare.compare_drift`);
+  (:func:`setmembership.experiments.compare.compare_drift`);
 * ``setmembership robot [ur5|panda|...|two-link] [--controllers A,B] [--trials K]
   [--t-final S] [--slow-t-final S] [--interval S] [--payload MASS|PROFILE[:MASS]]
   [--prior REL,ABS] [--seed N] [--workers K] [--out DIR]`` -- the paper's
   load-switching experiment (and a slowly varying payload) on a robot arm from
   its URDF, K perturbed runs per controller (needs the extra ``robots``;
-  :func:`setmembership.robot.run_robot`);
+  :func:`setmembership.experiments.robot.run_robot`);
 * ``setmembership identify LOG [--robot ur5|panda|PATH.urdf] [--friction ...]
   [--cutoff HZ] [--split F] [--margin M] [--estimators ...] [--out DIR]`` --
   bounded-error identification from a measured log (NPZ or CSV) with guaranteed
@@ -278,7 +278,7 @@ def _drift(text):
 
 
 def _controllers(text):
-    from .robot import CONTROLLERS, PAYLOAD_CONTROLLERS
+    from .experiments.robot import CONTROLLERS, PAYLOAD_CONTROLLERS
 
     names = [t.strip() for t in text.split(",") if t.strip()]
     if not names:
@@ -292,7 +292,7 @@ def _controllers(text):
 
 def _payload(text):
     """``MASS``, ``PROFILE`` or ``PROFILE:MASS`` -> (profiles, mass or None)."""
-    from .robot import PAYLOAD_PROFILES
+    from .experiments.robot import PAYLOAD_PROFILES
 
     head, _, tail = text.partition(":")
     if head in PAYLOAD_PROFILES:
@@ -328,7 +328,7 @@ def _prior(text):
 
 def _check_robot(parser, args):
     """The combinations of robot's options that do not go together (reported before any work)."""
-    from .robot import CONTROLLERS, PAYLOAD_CONTROLLERS
+    from .experiments.robot import CONTROLLERS, PAYLOAD_CONTROLLERS
 
     if not args.interval < args.t_final:
         parser.error(f"--interval ({args.interval:g} s) must be below --t-final ({args.t_final:g} s): the "
@@ -397,7 +397,7 @@ def _check_compare(parser, args):
 
 def _out_dir(owned):
     def check(text):
-        from .compare import OutputDirectory, OutputDirError
+        from .experiments.output import OutputDirectory, OutputDirError
 
         if not text:
             raise argparse.ArgumentTypeError("empty path")
@@ -443,8 +443,8 @@ def build_parser():
     -------
     argparse.ArgumentParser
     """
-    from .compare import OUTPUT_FILES as COMPARE_FILES
-    from .paper import OUTPUT_FILES as PAPER_FILES
+    from .experiments.compare import OUTPUT_FILES as COMPARE_FILES
+    from .experiments.paper import OUTPUT_FILES as PAPER_FILES
 
     parser = _Parser(
         prog=_PROG,
@@ -506,9 +506,9 @@ def build_parser():
     cmp_.add_argument("--no-figures", action="store_true", help="skip the PNG figure (--drift draws none)")
     cmp_.add_argument("--no-progress", action="store_true", help="no progress output")
 
-    from .robot import OUTPUT_FILES as ROBOT_FILES
+    from .experiments.robot import OUTPUT_FILES as ROBOT_FILES
 
-    from .robot import CONTROLLERS, DEFAULT_CONTROLLERS, PAYLOAD_CONTROLLERS, PAYLOAD_PROFILES, ROBOTS
+    from .experiments.robot import CONTROLLERS, DEFAULT_CONTROLLERS, PAYLOAD_CONTROLLERS, PAYLOAD_PROFILES, ROBOTS
 
     rob = sub.add_parser(
         "robot", help="unfalsified control of a robot arm (URDF) over perturbed runs (extra 'robots')",
@@ -626,15 +626,15 @@ def _identify(args, say):
 
 def _robot(args, bar, say):
     try:
-        from .robot import render_table, run_robot
+        from .experiments.robot import render_table, run_robot
 
         if args.name != "two-link":
             from .plants.urdf import URDFArm  # noqa: F401  (Pinocchio is needed)
     except ImportError as exc:
         print(f"{_PROG}: error: {exc}", file=sys.stderr)
         return 2
-    from .compare import SerialExecutor
-    from .robot import PAYLOAD_PROFILES
+    from .experiments.output import SerialExecutor
+    from .experiments.robot import PAYLOAD_PROFILES
 
     replacing = _replacing(args.out)
     profiles, mass = args.payload
@@ -656,7 +656,7 @@ def _robot(args, bar, say):
 
 
 def _reproduce(args, bar, say):
-    from .paper import reproduce
+    from .experiments.paper import reproduce
 
     if args.quick and args.workers not in (None, 1):  # said, not silently dropped
         say(f"{_PROG}: note: --quick runs in one process (--workers {args.workers} not used)")
@@ -676,7 +676,8 @@ def _reproduce(args, bar, say):
 
 
 def _compare_drift(args, bar, say):
-    from .compare import SerialExecutor, compare_drift, render_drift_table, write_outputs
+    from .experiments.compare import compare_drift, render_drift_table, write_outputs
+    from .experiments.output import SerialExecutor
 
     replacing = _replacing(args.out)
     executor = SerialExecutor() if args.workers == 1 else None
@@ -694,7 +695,8 @@ def _compare_drift(args, bar, say):
 
 
 def _compare(args, bar, say):
-    from .compare import SerialExecutor, compare, write_outputs
+    from .experiments.compare import compare, write_outputs
+    from .experiments.output import SerialExecutor
 
     if args.drift is not None:
         return _compare_drift(args, bar, say)
@@ -744,7 +746,7 @@ def main(argv=None):
         Exit status: 0, 2 (bad arguments or output directory, reported on one
         line), 130 (interrupted; the output directory is unchanged).
     """
-    from .compare import InterruptedAfterCommit, OutputDirError
+    from .experiments.output import InterruptedAfterCommit, OutputDirError
 
     parser = build_parser()
     args = parser.parse_args(argv)

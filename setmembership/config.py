@@ -153,7 +153,7 @@ SIM_MAX_TORQUE = 1e8
 #: lose the truth; with it the ellipsoid stops shrinking at that scale.
 ROUNDING_GUARD = 4.0
 
-#: Reproduction of the paper (``setmembership.paper``): an unfalsified run counts
+#: Reproduction of the paper (``setmembership.experiments.paper``): an unfalsified run counts
 #: as converged in an interval when the relative parameter error just before the
 #: load switch is below this (Fig. 5 "crisp square waves").
 REPRODUCE_CONVERGED_REL_ERROR = 0.02

@@ -1288,7 +1288,7 @@ def render_widths(result):
 def write_outputs(result, out, figures=True):
     """Write ``identify.json``, ``report.md``, ``widths.md`` and ``joint<j>.png`` into the directory ``out``.
 
-    The directory is replaced as a whole (:class:`setmembership.compare.OutputDirectory`).
+    The directory is replaced as a whole (:class:`setmembership.experiments.output.OutputDirectory`).
 
     Parameters
     ----------
@@ -1301,7 +1301,7 @@ def write_outputs(result, out, figures=True):
     list of str
         The files written.
     """
-    from .compare import OutputDirectory
+    from .experiments.output import OutputDirectory
 
     summary = result.summary()
     report, widths = render_report(result)

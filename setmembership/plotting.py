@@ -2,10 +2,10 @@
 
 * :func:`paper_figures` -- the reproduction's figures (Fig. 4, 5, 6 of the paper,
   the ellipsoid-vs-polytope projections and the slowly varying payload), from
-  the runs of :func:`setmembership.paper.reproduce`;
+  the runs of :func:`setmembership.experiments.paper.reproduce`;
 * :func:`compare_figure` -- the ellipsoid-vs-polytope comparison of
-  :func:`setmembership.compare.compare`;
-* :func:`robot_figures` -- the robot experiment of :func:`setmembership.robot.run_robot`
+  :func:`setmembership.experiments.compare.compare`;
+* :func:`robot_figures` -- the robot experiment of :func:`setmembership.experiments.robot.run_robot`
   (nominal run's time series, falsifications per interval, box plots over the runs);
 * :func:`identify_figures` -- measured torque against each estimator's guaranteed
   band on the held-out part of a log (:func:`setmembership.identification.identify`).
@@ -299,7 +299,7 @@ def sets_projections(snapshots, path):
     Parameters
     ----------
     snapshots : list of dict
-        From :func:`setmembership.paper.set_snapshots`: ``time``, ``samples``,
+        From :func:`setmembership.experiments.paper.set_snapshots`: ``time``, ``samples``,
         ``dims``, ``ellipse`` (boundary points), ``polygon`` (vertices),
         ``parallelotope`` (vertices, optional), ``truth`` (2,), ``ell_centre``, ``lp_centre``.
     path : str
@@ -351,7 +351,7 @@ def sets_projections(snapshots, path):
     return _save(fig, path)
 
 
-#: The runs of :func:`payload_figure` (labels as in ``setmembership.paper``), their names and styles.
+#: The runs of :func:`payload_figure` (labels as in ``setmembership.experiments.paper``), their names and styles.
 PAYLOAD_CURVES = (("unfalsified/ellipsoid-drift {act} applied (slowly varying payload)", "ellipsoid, drift bound",
                    "tab:blue", "-", "drift"),
                   ("unfalsified/ellipsoid {act} applied (slowly varying payload, auto_reset)",
@@ -438,7 +438,7 @@ def paper_figures(runs, out, snapshots=None):
     Parameters
     ----------
     runs : dict
-        Label (as in ``setmembership.paper``) -> SimulationResult.
+        Label (as in ``setmembership.experiments.paper``) -> SimulationResult.
     out : str
         Directory.
     snapshots : list of dict, optional
@@ -466,7 +466,7 @@ def compare_figure(summary, path):
     Parameters
     ----------
     summary : dict
-        From :func:`setmembership.compare.compare`.
+        From :func:`setmembership.experiments.compare.compare`.
     path : str
 
     Returns
@@ -594,7 +594,7 @@ def _robot_boxplots(metrics, path):
 
 
 def robot_figures(metrics, out):
-    """The figures of :func:`setmembership.robot.run_robot`, written into ``out``.
+    """The figures of :func:`setmembership.experiments.robot.run_robot`, written into ``out``.
 
     ``robot_tracking.png`` (the nominal run of each controller: tracking error
     norm and relative parameter error), ``robot_falsifications.png`` (median
@@ -605,7 +605,7 @@ def robot_figures(metrics, out):
     Parameters
     ----------
     metrics : dict
-        As returned by :func:`~setmembership.robot.run_robot`.
+        As returned by :func:`~setmembership.experiments.robot.run_robot`.
     out : str
         Directory.
 

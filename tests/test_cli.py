@@ -266,7 +266,7 @@ def test_bad_output_directories_are_one_line_errors(capsys, tmp_path, command):
 
 
 def test_unwritable_output_fails_before_computing(capsys, tmp_path, monkeypatch):
-    import setmembership.compare as cmp
+    import setmembership.experiments.compare as cmp
 
     def never(*a, **k):
         raise AssertionError("computed although the output directory is unusable")
@@ -321,7 +321,8 @@ def _leftovers(parent):
 
 
 def test_interrupted_reproduce_leaves_the_old_directory_intact(tmp_path, monkeypatch, capsys):
-    from setmembership import paper, plotting
+    from setmembership import plotting
+    from setmembership.experiments import paper
 
     out = tmp_path / "r"
     before = _old_run(out)
@@ -343,7 +344,7 @@ def test_interrupted_reproduce_leaves_the_old_directory_intact(tmp_path, monkeyp
 
 
 def test_reproduce_replaces_the_old_directory_as_a_whole(tmp_path, monkeypatch, capsys):
-    from setmembership import paper
+    from setmembership.experiments import paper
 
     out = tmp_path / "r"
     _old_run(out)
@@ -388,7 +389,7 @@ def test_cli_compare_serial(tmp_path, capsys):
 
 
 def test_library_core_does_not_import_matplotlib():
-    code = ("import sys, setmembership, setmembership.paper, setmembership.compare, setmembership.cli; "
+    code = ("import sys, setmembership, setmembership.experiments.paper, setmembership.experiments.compare, setmembership.cli; "
             "print('matplotlib' in sys.modules)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
@@ -396,7 +397,7 @@ def test_library_core_does_not_import_matplotlib():
 
 
 def test_quick_says_that_it_does_not_use_workers(tmp_path, monkeypatch, capsys):
-    from setmembership import paper
+    from setmembership.experiments import paper
 
     monkeypatch.setattr(paper, "run_specs", _tiny_specs)
     assert main(["reproduce", "--quick", "--workers", "2", "--out", str(tmp_path / "q"), "--no-progress",
@@ -425,7 +426,7 @@ def test_compare_without_matplotlib_skips_the_figure_and_says_so(tmp_path, capsy
 def test_interrupt_during_the_final_delete_says_the_new_run_is_in_place(tmp_path, capsys, monkeypatch):
     import shutil
 
-    import setmembership.compare as cmp
+    import setmembership.experiments.output as output_dir
 
     out = tmp_path / "res"
     assert main(["compare", "--plant", "arx", "--trials", "2", "--samples", "30", "--workers", "1",
@@ -440,7 +441,7 @@ def test_interrupt_during_the_final_delete_says_the_new_run_is_in_place(tmp_path
             raise KeyboardInterrupt
         return real_rmtree(path, *a, **k)
 
-    monkeypatch.setattr(cmp.shutil, "rmtree", interrupted_once)
+    monkeypatch.setattr(output_dir.shutil, "rmtree", interrupted_once)
     assert main(["compare", "--plant", "arx", "--trials", "3", "--samples", "30", "--workers", "1",
                  "--out", str(out), "--no-progress", "--no-figures"]) == 130
     err = capsys.readouterr().err.strip().splitlines()
@@ -461,7 +462,7 @@ def test_robot_two_link_multi_trial_run(tmp_path, capsys):
     the table written from the JSON; the two-link arm needs no Pinocchio (the compiled loop)."""
     import numpy as np
 
-    from setmembership.robot import render_table
+    from setmembership.experiments.robot import render_table
 
     out = tmp_path / "two"
     assert main(["robot", "two-link", "--trials", "3", "--t-final", "1.2", "--interval", "0.4",
@@ -497,8 +498,8 @@ def test_robot_runs_on_any_executor():
     """run_robot on a thread pool gives the per-run numbers of the serial executor (the runs are deterministic)."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from setmembership.compare import SerialExecutor
-    from setmembership.robot import run_robot
+    from setmembership.experiments.compare import SerialExecutor
+    from setmembership.experiments.robot import run_robot
 
     import tempfile
 

@@ -6,7 +6,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from setmembership.compare import SerialExecutor, compare, run_trial, write_outputs
+from setmembership.experiments.compare import SerialExecutor, compare, run_trial, write_outputs
 
 TOL = 1e-6
 
@@ -82,7 +82,7 @@ def test_truth_lost_when_noise_exceeds_the_bound():
     # the test can fail: data with noise above the assumed bound falsify the truth
     out = run_trial("arx", 60, 0.1, 0, 1, [60])
     assert out["contains_polytope"]
-    import setmembership.compare as cmp
+    import setmembership.experiments.compare as cmp
 
     orig = cmp._arx_data
 
@@ -113,7 +113,7 @@ def test_validation():
 
 
 def test_each_process_warms_up_once_before_timing(monkeypatch):
-    import setmembership.compare as cmp
+    import setmembership.experiments.compare as cmp
 
     calls = []
     real = cmp._trial
@@ -132,7 +132,7 @@ def test_each_process_warms_up_once_before_timing(monkeypatch):
 
 
 def test_write_outputs_replaces_the_directory_atomically(tmp_path, monkeypatch):
-    import setmembership.compare as cmp
+    import setmembership.experiments.compare as cmp
 
     r = compare(plant="arx", trials=1, samples=12, executor=SerialExecutor())
     out = tmp_path / "c"
@@ -174,7 +174,7 @@ def test_output_through_a_symbolic_link_replaces_the_directory_it_names(tmp_path
 
 @pytest.fixture(scope="module")
 def drift_walk():
-    from setmembership.compare import compare_drift
+    from setmembership.experiments.compare import compare_drift
 
     return compare_drift(plant="regression", drift=0.005, motion="walk", trials=2, samples=80, seed=3,
                          executor=SerialExecutor())
@@ -182,7 +182,7 @@ def drift_walk():
 
 @pytest.mark.long
 def test_compare_drift_every_estimator_with_a_drift_step_contains_the_exact_set(drift_walk):
-    from setmembership.compare import DRIFT_ESTIMATORS, _import
+    from setmembership.experiments.compare import DRIFT_ESTIMATORS, _import
 
     r = drift_walk
     assert r["mode"] == "drift" and r["checkpoints"] == [20, 40, 60, 80]
@@ -201,7 +201,7 @@ def test_compare_drift_every_estimator_with_a_drift_step_contains_the_exact_set(
     W = np.array(r["per_trial"][0]["methods"]["ellipsoid min-volume"]["width_ratio"])
     assert W.shape == (4, 4) and (W >= 1.0 - TOL).all()
     # the ratios are against the trajectory LP of that trial: recompute one
-    from setmembership.compare import _drift_data
+    from setmembership.experiments.compare import _drift_data
     from setmembership.trajectory import trajectory_interval_hull
 
     th, Phi, y, b, lo, hi, rps = _drift_data("regression", np.random.default_rng([3, 0]), 80, 0.1,
@@ -212,7 +212,7 @@ def test_compare_drift_every_estimator_with_a_drift_step_contains_the_exact_set(
 
 
 def test_compare_drift_ramp_on_the_arm_and_the_outputs(tmp_path, drift_walk):
-    from setmembership.compare import compare_drift, render_drift_table
+    from setmembership.experiments.compare import compare_drift, render_drift_table
 
     r = compare_drift(plant="arm", drift=[0.002, 0.002, 0.01, 0.01], motion="ramp", trials=1, samples=30,
                       executor=SerialExecutor())
@@ -231,7 +231,7 @@ def test_compare_drift_ramp_on_the_arm_and_the_outputs(tmp_path, drift_walk):
 
 
 def test_compare_drift_bad_input():
-    from setmembership.compare import compare_drift
+    from setmembership.experiments.compare import compare_drift
 
     for kwargs in ({"plant": "arx"}, {"motion": "jump"}, {"drift": 0.0}, {"drift": -0.1}, {"drift": [0.1, 0.1]},
                    {"noise": -1.0}, {"samples": 1}):

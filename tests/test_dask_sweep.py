@@ -18,7 +18,7 @@ def client():
 
 
 def test_compare_runs_on_a_dask_executor(client):
-    from setmembership.compare import SerialExecutor, compare
+    from setmembership.experiments.compare import SerialExecutor, compare
 
     ex = client.get_executor()
     on_dask = compare(plant="arx", trials=2, samples=40, seed=3, executor=ex)

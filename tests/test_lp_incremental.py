@@ -238,7 +238,7 @@ def test_ur5_loop_decides_like_highs(monkeypatch, name):
     HiGHS (nothing certifiable)."""
     pytest.importorskip("pinocchio")
     from setmembership.plants.urdf import URDFArm
-    from setmembership.robot import robot_controllers, robot_scenario
+    from setmembership.experiments.robot import robot_controllers, robot_scenario
     from setmembership.simulate import simulate
 
     arm = URDFArm.from_example("ur5")

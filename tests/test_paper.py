@@ -8,7 +8,7 @@ import os
 import pytest
 
 
-from setmembership import paper
+from setmembership.experiments import paper
 
 
 def _run(controller, estimator, hz, torque="applied", **kw):

@@ -63,7 +63,7 @@ def test_payload_becomes_base_parameters_and_aba_is_the_truth(ur5):
 
 
 def _unfalsified(arm, sc, estimator):
-    from setmembership.robot import robot_controllers
+    from setmembership.experiments.robot import robot_controllers
 
     return robot_controllers(arm, sc)[estimator]
 
@@ -71,7 +71,7 @@ def _unfalsified(arm, sc, estimator):
 @needs_examples
 @pytest.mark.parametrize("estimator", ["ellipsoid", "validated"])
 def test_ur5_load_switching_is_stable(ur5, estimator):
-    from setmembership.robot import robot_scenario
+    from setmembership.experiments.robot import robot_scenario
 
     sc = robot_scenario(ur5, t_final=0.7)
     assert not compiled_plant(sc.plant)
@@ -92,7 +92,7 @@ def test_ur5_load_switching_is_stable(ur5, estimator):
 def test_panda_seven_dof_closed_loop():
     panda = URDFArm.from_example("panda")
     assert panda.n_dof == 7 and panda.model.nq == 7
-    from setmembership.robot import robot_scenario
+    from setmembership.experiments.robot import robot_scenario
 
     sc = robot_scenario(panda, t_final=0.6)
     lo, up = panda.physical_prior_box()
@@ -107,7 +107,7 @@ def test_panda_seven_dof_closed_loop():
 @needs_examples
 def test_robot_command_multi_trial_run_on_the_ur5(tmp_path):
     from setmembership.cli import main
-    from setmembership.robot import render_table
+    from setmembership.experiments.robot import render_table
 
     out = tmp_path / "robot"
     assert main(["robot", "ur5", "--out", str(out), "--trials", "2", "--t-final", "0.6", "--slow-t-final", "0.52",
@@ -133,7 +133,7 @@ def test_robot_command_multi_trial_run_on_the_ur5(tmp_path):
 def test_z1_floor_tracks_with_its_scaled_disturbance():
     """The Z1 had no settings of its own: 0.5 N m on joints of 3e-4 kg m^2 made even the true parameter
     miss by 350 mrad (611 before). Its disturbance is now scaled to its joints' inertias."""
-    from setmembership.robot import GENERIC_DISTURBANCE_ACCELERATION, _config, robot_scenario
+    from setmembership.experiments.robot import GENERIC_DISTURBANCE_ACCELERATION, _config, robot_scenario
 
     z1 = URDFArm.from_example("z1")
     cfg = _config(z1, None)
@@ -148,7 +148,7 @@ def test_z1_floor_tracks_with_its_scaled_disturbance():
 
 @needs_examples
 def test_robot_payload_scenario_moves_the_base_parameters(ur5):
-    from setmembership.robot import robot_payload_controllers, robot_payload_scenario
+    from setmembership.experiments.robot import robot_payload_controllers, robot_payload_scenario
     from setmembership.simulate import payload_drift_bound
 
     sc = robot_payload_scenario(ur5, t_final=0.2, payload=2.0, wobble=0.1, frequency=1.0)
@@ -162,7 +162,7 @@ def test_robot_payload_scenario_moves_the_base_parameters(ur5):
     np.testing.assert_array_equal(ctls["ellipsoid-drift"].estimator.drift, delta)
     assert ctls["ellipsoid-auto-reset"].auto_reset and ctls["ellipsoid-auto-reset"].estimator.drift is None
     # the drift set shaped like the payload holds every true step, and is thin across the payload's direction
-    from setmembership.robot import payload_direction_drift
+    from setmembership.experiments.robot import payload_direction_drift
 
     W = payload_direction_drift(sc).shape
     steps = np.diff(sc.thetas, axis=0)
@@ -175,7 +175,7 @@ def test_robot_payload_scenario_moves_the_base_parameters(ur5):
 @pytest.mark.parametrize("robot, n_params", [("ur5", 36), ("panda", 43)])
 def test_docs_tables_are_the_commands_output(robot, n_params):
     """docs/robots.md includes robot_table.md of `setmembership robot ROBOT --out docs/_generated/robot/ROBOT`."""
-    from setmembership.robot import render_table, summarize
+    from setmembership.experiments.robot import render_table, summarize
 
     for sub in (robot, robot + "_slow"):
         path = os.path.join(DOCS_RESULTS, sub, "robot_metrics.json")

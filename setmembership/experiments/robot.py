@@ -131,18 +131,18 @@ def _arm(name):
     """The plant of ``name`` (cached per process)."""
     if name not in _ARMS:
         if name == "two-link":
-            from .plants.two_link import TwoLinkArm
+            from ..plants.two_link import TwoLinkArm
 
             _ARMS[name] = TwoLinkArm()
         else:
-            from .plants.urdf import URDFArm
+            from ..plants.urdf import URDFArm
 
             _ARMS[name] = URDFArm.from_example(name)
     return _ARMS[name]
 
 
 def _arm_name(arm):
-    from .plants.two_link import TwoLinkArm
+    from ..plants.two_link import TwoLinkArm
 
     return "two-link" if isinstance(arm, TwoLinkArm) else arm.model.name
 
@@ -242,7 +242,7 @@ def robot_scenario(arm, t_final=2.0, payload=None, payload_com=None, interval=0.
     -------
     Scenario
     """
-    from .simulate import Scenario
+    from ..simulate import Scenario
 
     cfg = _config(arm, settings)
     if payload is not None:
@@ -264,7 +264,7 @@ def robot_scenario(arm, t_final=2.0, payload=None, payload_com=None, interval=0.
 
 
 def _unfalsified(arm, dbar, lo, up, estimator, **kw):
-    from .control import UnfalsifiedController
+    from ..control import UnfalsifiedController
 
     return UnfalsifiedController(estimator, dbar=dbar, plant=arm, prior_box=(lo, up), **kw)
 
@@ -288,13 +288,13 @@ def robot_controllers(arm, scenario, names=None, prior=None, bound_scale=1.0):
     The strips' half-widths are twice the disturbance amplitudes; the
     unfalsified controllers start from the nominal (unloaded) parameters.
     """
-    from .control import ComputedTorqueController
-    from .estimators.ellipsoid import EllipsoidEstimator
-    from .estimators.exact_polytope import ExactPolytopeEstimator
-    from .estimators.parallelotope import ParallelotopeEstimator
-    from .estimators.polytope import PolytopeEstimator
-    from .estimators.validated import ValidatedEstimator
-    from .sets import Box
+    from ..control import ComputedTorqueController
+    from ..estimators.ellipsoid import EllipsoidEstimator
+    from ..estimators.exact_polytope import ExactPolytopeEstimator
+    from ..estimators.parallelotope import ParallelotopeEstimator
+    from ..estimators.polytope import PolytopeEstimator
+    from ..estimators.validated import ValidatedEstimator
+    from ..sets import Box
 
     names = [c for c in CONTROLLERS if c != "exact-polytope" or arm.n_params <= 16] if names is None else names
     lo, up = prior_box(arm, prior)
@@ -357,7 +357,7 @@ def robot_payload_scenario(arm, t_final=2.0, payload=None, payload_com=None, wob
     -------
     Scenario
     """
-    from .simulate import Scenario
+    from ..simulate import Scenario
 
     base = robot_scenario(arm, t_final=t_final, payload=payload, payload_com=payload_com, substeps=substeps,
                           settings=settings, phase=phase)
@@ -405,8 +405,8 @@ def payload_direction_drift(scenario, margin=None):
     -------
     Ellipsoid
     """
-    from . import config
-    from .sets import Ellipsoid
+    from .. import config
+    from ..sets import Ellipsoid
 
     margin = config.PAYLOAD_DRIFT_MARGIN if margin is None else float(margin)
     th = np.asarray(scenario.thetas, dtype=float)
@@ -452,10 +452,10 @@ def robot_payload_controllers(arm, scenario, names=None, prior=None, bound_scale
     -------
     dict
     """
-    from .control import ComputedTorqueController
-    from .estimators.ellipsoid import EllipsoidEstimator
-    from .estimators.parallelotope import ParallelotopeEstimator
-    from .simulate import payload_drift_bound
+    from ..control import ComputedTorqueController
+    from ..estimators.ellipsoid import EllipsoidEstimator
+    from ..estimators.parallelotope import ParallelotopeEstimator
+    from ..simulate import payload_drift_bound
 
     lo, up = prior_box(arm, prior)
     dbar = 2.0 * np.asarray(scenario.disturbance_amplitude) * float(bound_scale)
@@ -656,7 +656,7 @@ def run_robot_trial(name, profile, controller, trial, seed, options):
         time series (``series``: ``t``, tracking error norm in mrad, relative
         parameter error, every few samples).
     """
-    from .simulate import _MODE_ELLIPSOID, _MODE_PARALLELOTOPE, _controller_setup, simulate
+    from ..simulate import _MODE_ELLIPSOID, _MODE_PARALLELOTOPE, _controller_setup, simulate
 
     key = (name, profile, controller)
     if key not in _WARM:  # compile (or load from numba's cache) untimed, once per process
@@ -854,7 +854,7 @@ def run_robot(name="ur5", out="results_robot", controllers=None, trials=10, t_fi
     executor : concurrent.futures.Executor, optional
         Where the runs go (default a :class:`~concurrent.futures.ProcessPoolExecutor`;
         any ``concurrent.futures`` executor, e.g. dask's ``Client.get_executor()``,
-        or :class:`setmembership.compare.SerialExecutor`).
+        or :class:`setmembership.experiments.output.SerialExecutor`).
     figures : bool
         Write the PNG figures (needs matplotlib).
     progress : callable, optional
@@ -867,7 +867,7 @@ def run_robot(name="ur5", out="results_robot", controllers=None, trials=10, t_fi
     """
     from concurrent.futures import ProcessPoolExecutor
 
-    from .compare import OutputDirectory, _ignore_sigint, _run_trials
+    from .output import OutputDirectory, ignore_sigint, run_trials
 
     t_final, slow_t_final, interval = float(t_final), float(slow_t_final), float(interval)
     payload = None if payload is None else float(payload)
@@ -899,7 +899,7 @@ def run_robot(name="ur5", out="results_robot", controllers=None, trials=10, t_fi
         t_start = time.perf_counter()
         own = executor is None
         if own:
-            executor = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+            executor = ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint)
         results = [None] * len(jobs)
 
         def report(done, total, text):
@@ -907,7 +907,7 @@ def run_robot(name="ur5", out="results_robot", controllers=None, trials=10, t_fi
                 prof, c, i = jobs[int(text.split()[-1])]
                 progress(done, total, f"{name}: {prof}, {c}, trial {i}")
 
-        _run_trials(executor, own, results, report,
+        run_trials(executor, own, results, report,
                     lambda j: executor.submit(run_robot_trial, name, jobs[j][0], jobs[j][1], jobs[j][2], seed,
                                               options))
         cfg = _config(arm, None)
@@ -932,7 +932,7 @@ def run_robot(name="ur5", out="results_robot", controllers=None, trials=10, t_fi
         metrics["wall_time_s"] = time.perf_counter() - t_start
         files = ["robot_metrics.json", "robot_table.md"]
         if figures:
-            from .plotting import robot_figures
+            from ..plotting import robot_figures
 
             files += robot_figures(metrics, tmp)
         metrics["files"] = files

@@ -50,16 +50,17 @@ arguments, so it pickles to any worker that can import ``setmembership``.
 import json
 import math
 import os
-import shutil
-import tempfile
 import time
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-__all__ = ["PLANTS", "DEFAULT_NOISE", "UNITS", "OUTPUT_FILES", "OutputDirError", "OutputDirectory", "InterruptedAfterCommit",
-           "SerialExecutor",
-           "warm_up", "run_trial", "compare", "write_outputs", "DRIFT_PLANTS", "DRIFT_MOTIONS", "DRIFT_DEFAULT_NOISE",
+from .output import (InterruptedAfterCommit, OutputDirError, OutputDirectory, SerialExecutor, ignore_sigint,  # noqa: F401
+                     run_trials)
+
+# OutputDirectory, OutputDirError, InterruptedAfterCommit and SerialExecutor are imported here from
+# .output for the callers that found them in this module first.
+__all__ = ["PLANTS", "DEFAULT_NOISE", "UNITS", "OUTPUT_FILES", "warm_up", "run_trial", "compare", "write_outputs", "DRIFT_PLANTS", "DRIFT_MOTIONS", "DRIFT_DEFAULT_NOISE",
            "DRIFT_ESTIMATORS", "DRIFT_UNITS", "drift_estimators", "drift_warm_up", "run_drift_trial", "compare_drift",
            "render_drift_table"]
 
@@ -101,169 +102,13 @@ _WARM_UP_SAMPLES = 12
 _WARM = set()
 
 
-class OutputDirError(ValueError):
-    """An output directory that cannot be written or must not be replaced."""
-
-
-class InterruptedAfterCommit(KeyboardInterrupt):
-    """Ctrl-C arrived after the new output directory was moved into place, while the old one was deleted.
-
-    Parameters
-    ----------
-    path : str
-        The output directory (it holds the new run, complete).
-    leftover : str or None
-        What is left of the previous run (a hidden directory next to ``path``),
-        if the delete could not be finished.
-    """
-
-    def __init__(self, path, leftover=None):
-        super().__init__(path)
-        self.path = path
-        self.leftover = leftover
-
-
-class OutputDirectory:
-    """Write a command's files into a temporary directory next to ``path``; move it into place at the end.
-
-    Use as a context manager: ``with OutputDirectory(path, names) as tmp:``
-    write the files into ``tmp``. On a normal exit the temporary directory
-    *replaces* ``path`` as a whole, so ``path`` then holds exactly the files of
-    this run (never a mix with an earlier run); an existing ``path`` is renamed
-    aside first and removed only once the new directory is in place. On any
-    exception (including ``KeyboardInterrupt``) the temporary directory is
-    removed and ``path`` is left as it was.
-
-    Because the old directory is deleted, an existing ``path`` must be a
-    directory that holds only files this command writes (``owned``): a
-    mistyped ``--out`` never deletes anything else. Missing parent directories
-    are created (as ``mkdir -p`` does).
-
-    Parameters
-    ----------
-    path : str or path
-        The output directory.
-    owned : iterable of str
-        File names the command writes.
-
-    Attributes
-    ----------
-    replaced : bool
-        After a successful exit: whether an earlier directory was replaced.
-    """
-
-    def __init__(self, path, owned):
-        # resolved: a symbolic link to a results directory replaces the directory, not the link
-        self.path = os.path.realpath(os.path.abspath(os.fspath(path)))
-        self.owned = frozenset(owned)
-        self.tmp = None
-        self.replaced = False
-
-    def check(self):
-        """Raise :class:`OutputDirError` if ``path`` cannot be written or must not be replaced.
-
-        Writability is probed by creating and removing an empty temporary
-        directory in the nearest existing ancestor of ``path``; nothing else
-        is touched.
-
-        Returns
-        -------
-        bool
-            Whether ``path`` exists (and would be replaced).
-        """
-        path = self.path
-        cwd = os.path.realpath(os.getcwd())
-        if cwd == path or cwd.startswith(path.rstrip(os.sep) + os.sep):
-            raise OutputDirError(f"{path} is (or contains) the current directory; choose another output directory")
-        if os.path.lexists(path):
-            if not os.path.isdir(path):
-                raise OutputDirError(f"{path} exists and is not a directory")
-            foreign = sorted(n for n in os.listdir(path) if n not in self.owned)
-            if foreign:
-                shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
-                raise OutputDirError(f"{path} holds files this command does not write ({shown}); it would be "
-                                     "replaced as a whole, so choose a new or empty directory")
-        anc = os.path.dirname(path)
-        while not os.path.lexists(anc):  # nearest existing ancestor: where the parents would be created
-            anc = os.path.dirname(anc)
-        if not os.path.isdir(anc):
-            raise OutputDirError(f"cannot create {path}: {anc} is not a directory")
-        try:  # a real probe: permissions alone say nothing for root, read-only file systems, /proc
-            os.rmdir(tempfile.mkdtemp(prefix=".setmembership-probe-", dir=anc))
-        except OSError as exc:
-            raise OutputDirError(f"cannot create {path}: {anc} does not accept new directories "
-                                 f"({exc.strerror or exc})") from None
-        return os.path.isdir(path)
-
-    def __enter__(self):
-        self.check()
-        parent = os.path.dirname(self.path)
-        try:
-            os.makedirs(parent, exist_ok=True)
-            self.tmp = tempfile.mkdtemp(prefix=f".{os.path.basename(self.path)}.partial-", dir=parent)
-        except OSError as exc:
-            raise OutputDirError(f"cannot write in {parent}: {exc.strerror or exc}") from exc
-        # mkdtemp makes a private (0700) directory; the results get the usual permissions
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(self.tmp, 0o777 & ~umask)
-        return self.tmp
-
-    def __exit__(self, exc_type, exc, tb):
-        if exc_type is not None:
-            shutil.rmtree(self.tmp, ignore_errors=True)
-            return False
-        try:
-            self._commit()
-        except InterruptedAfterCommit:
-            raise
-        except BaseException:
-            shutil.rmtree(self.tmp, ignore_errors=True)
-            raise
-        return False
-
-    def _commit(self):
-        old = None
-        if os.path.lexists(self.path):
-            self.check()  # the directory may have changed while we computed
-            old = tempfile.mkdtemp(prefix=f".{os.path.basename(self.path)}.old-", dir=os.path.dirname(self.path))
-            os.rmdir(old)  # only the unique name is wanted
-            os.rename(self.path, old)
-        try:
-            os.rename(self.tmp, self.path)
-        except BaseException:
-            if old is not None:
-                os.rename(old, self.path)
-            raise
-        self.replaced = old is not None
-        if old is not None:
-            try:
-                shutil.rmtree(old, ignore_errors=True)
-            except KeyboardInterrupt:  # the new run is already in place: finish the delete, then say so
-                shutil.rmtree(old, ignore_errors=True)
-                raise InterruptedAfterCommit(self.path, old if os.path.lexists(old) else None) from None
-
-
-class SerialExecutor(Executor):
-    """A :class:`concurrent.futures.Executor` that runs each task at once in the calling process."""
-
-    def submit(self, fn, /, *args, **kwargs):
-        """Run ``fn(*args, **kwargs)`` now; return a completed :class:`~concurrent.futures.Future`."""
-        fut = Future()
-        try:
-            fut.set_result(fn(*args, **kwargs))
-        except BaseException as exc:  # delivered through the future, as a pool would
-            fut.set_exception(exc)
-        return fut
-
-
 def _checkpoints(samples):
     pts = sorted({int(round(x)) for x in np.geomspace(10, samples, 8) if 10 <= x <= samples} | {samples})
     return [p for p in pts if p >= 2]
 
 
 def _arx_data(rng, samples, noise):
-    from .plants.arx import ARXModel
+    from ..plants.arx import ARXModel
 
     model = ARXModel(2, 2)
     # random stable poles (real or a complex pair), random zeros' gains
@@ -282,7 +127,7 @@ def _arx_data(rng, samples, noise):
 
 
 def _arm_data(rng, samples, noise):
-    from .plants.two_link import TwoLinkArm, theta_from_physical
+    from ..plants.two_link import TwoLinkArm, theta_from_physical
 
     arm = TwoLinkArm()
     me = rng.uniform(1.0, 20.0)
@@ -295,13 +140,6 @@ def _arm_data(rng, samples, noise):
     Phi, y = arm.record(q, qd, qdd, tau)
     lower, upper = TwoLinkArm.physical_prior_box()
     return theta, Phi, y, np.full(y.size, float(noise)), lower, upper, 2
-
-
-def _ignore_sigint():
-    """Worker start: leave Ctrl-C to the parent (otherwise every worker prints a traceback)."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def warm_up(plant):
@@ -365,11 +203,11 @@ def run_trial(plant, samples, noise, seed, trial, checkpoints, projection_dims=(
 
 def _trial(plant, samples, noise, seed, trial, checkpoints, projection_dims):
 
-    from .estimators.ellipsoid import EllipsoidEstimator
-    from .estimators.exact_polytope import ExactPolytopeEstimator
-    from .estimators.parallelotope import ParallelotopeEstimator
-    from .estimators.polytope import PolytopeEstimator
-    from .sets import Box, Polytope
+    from ..estimators.ellipsoid import EllipsoidEstimator
+    from ..estimators.exact_polytope import ExactPolytopeEstimator
+    from ..estimators.parallelotope import ParallelotopeEstimator
+    from ..estimators.polytope import PolytopeEstimator
+    from ..sets import Box, Polytope
 
     rng = np.random.default_rng([int(seed), int(trial)])
     data = _arx_data if plant == "arx" else _arm_data
@@ -438,7 +276,6 @@ def _trial(plant, samples, noise, seed, trial, checkpoints, projection_dims):
     return out
 
 
-
 def _run_arguments(trials, samples, noise, seed, workers):
     """The checked ``(trials, samples, noise)`` of a comparison (``seed`` and ``workers`` checked too)."""
     trials, samples = int(trials), int(samples)
@@ -453,29 +290,6 @@ def _run_arguments(trials, samples, noise, seed, workers):
         raise ValueError(f"workers must be a positive integer, got {workers}")
     return trials, samples, noise
 
-
-def _run_trials(executor, own, results, progress, submit):
-    """Run trial ``i`` as ``submit(i)`` (a future) for every slot of ``results``, in place.
-
-    On an error or Ctrl-C an executor of our own (``own``) stops at once: the
-    trials not started are cancelled and our running workers ended.
-    """
-    trials = len(results)
-    try:
-        futs = {submit(i): i for i in range(trials)}
-        for n_done, fut in enumerate(as_completed(futs), 1):
-            results[futs[fut]] = fut.result()
-            if progress is not None:
-                progress(n_done, trials, f"trial {futs[fut]}")
-    except BaseException:
-        if own:
-            procs = list((getattr(executor, "_processes", None) or {}).values())  # shutdown() forgets them
-            executor.shutdown(wait=False, cancel_futures=True)
-            for proc in procs:
-                proc.terminate()
-        raise
-    if own:
-        executor.shutdown()
 
 def compare(plant="arx", trials=20, samples=200, noise=None, seed=0, executor=None, workers=None,
             progress=None):
@@ -531,11 +345,11 @@ def compare(plant="arx", trials=20, samples=200, noise=None, seed=0, executor=No
     if own:
         # warm up here first: forked workers inherit the compiled kernels, others find them in the cache
         warm_up(plant)
-        executor = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+        executor = ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint)
     results = [None] * trials
     if progress is not None:
         progress(0, trials, "trials")  # the rate (and time left) counts from here, after the warm-up
-    _run_trials(executor, own, results, progress,
+    run_trials(executor, own, results, progress,
                 lambda i: executor.submit(run_trial, plant, samples, noise, seed, i, cps))
     W = np.array([r["width_ratio"] for r in results], dtype=float)  # trials x checkpoints x n
     Wp = np.array([r["width_ratio_parallelotope"] for r in results], dtype=float)
@@ -621,7 +435,7 @@ def write_outputs(result, out, figures=True):
             json.dump(result, fh, indent=1, allow_nan=False)
         files = ["compare.json"]
         if figures and result.get("mode") != "drift":  # the figure is of the constant-parameter comparison
-            from .plotting import compare_figure
+            from ..plotting import compare_figure
 
             files.append(compare_figure(result, os.path.join(tmp, "compare.png")))
     return files
@@ -684,7 +498,7 @@ def _drift_data(plant, rng, samples, noise, delta, motion):
     if plant == "regression":
         theta0 = rng.uniform(-1.0, 1.0, n)
     else:
-        from .plants.two_link import theta_from_physical
+        from ..plants.two_link import theta_from_physical
 
         me = rng.uniform(1.0, 20.0)
         theta0 = theta_from_physical(me=me, Ie=0.125 * me)
@@ -695,7 +509,7 @@ def _drift_data(plant, rng, samples, noise, delta, motion):
         Phi = rng.normal(size=(samples, n))
         y = np.einsum("ij,ij->i", Phi, theta) + rng.uniform(-noise, noise, samples)
         return theta, Phi, y, np.full(samples, float(noise)), -5.0 * np.ones(n), 5.0 * np.ones(n), 1
-    from .plants.two_link import TwoLinkArm
+    from ..plants.two_link import TwoLinkArm
 
     arm = TwoLinkArm()
     q = rng.uniform(-math.pi, math.pi, size=(samples, 2))
@@ -731,7 +545,7 @@ def drift_estimators(lower, upper):
     skipped : dict
         Name -> reason, for the others.
     """
-    from .sets import Box
+    from ..sets import Box
 
     used, skipped = [], {}
     for name, path, kwargs in DRIFT_ESTIMATORS:
@@ -829,8 +643,8 @@ def run_drift_trial(plant, samples, noise, drift, motion, seed, trial, checkpoin
 
 
 def _drift_trial(plant, samples, noise, drift, motion, seed, trial, checkpoints):
-    from ._validation import as_drift
-    from .trajectory import trajectory_interval_hull
+    from .._validation import as_drift
+    from ..trajectory import trajectory_interval_hull
 
     rng = np.random.default_rng([int(seed), int(trial)])
     delta = as_drift(drift, 4, "drift")
@@ -909,7 +723,7 @@ def compare_drift(plant="regression", drift=0.005, motion="walk", trials=10, sam
         ``drift_option``), ``skipped`` (estimator -> reason), ``exact_lp_s`` (median), ``per_trial``,
         ``wall_time_s``.
     """
-    from ._validation import as_drift
+    from .._validation import as_drift
 
     if plant not in DRIFT_PLANTS:
         raise ValueError(f"plant must be one of {DRIFT_PLANTS} with a drift bound, got {plant!r}")
@@ -925,11 +739,11 @@ def compare_drift(plant="regression", drift=0.005, motion="walk", trials=10, sam
     own = executor is None
     if own:
         drift_warm_up(plant)
-        executor = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+        executor = ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint)
     results = [None] * trials
     if progress is not None:
         progress(0, trials, "trials")
-    _run_trials(executor, own, results, progress,
+    run_trials(executor, own, results, progress,
                 lambda i: executor.submit(run_drift_trial, plant, samples, noise, delta, motion, seed, i, cps))
     summary = {}
     for name in results[0]["methods"]:

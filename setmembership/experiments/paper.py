@@ -32,7 +32,7 @@ parameter). It writes
 
 Output directory. Everything is written into a temporary directory next to
 ``out`` that replaces ``out`` as a whole at the end
-(:class:`setmembership.compare.OutputDirectory`): ``out`` never mixes two
+(:class:`setmembership.experiments.output.OutputDirectory`): ``out`` never mixes two
 runs, an interrupted run leaves it as it was, and an existing ``out`` may hold
 only the files listed in :data:`OUTPUT_FILES`.
 
@@ -58,7 +58,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from . import config
+from .. import config
 
 __all__ = [
     "PAPER",
@@ -245,7 +245,7 @@ def run_specs(quick=False, t_final=5.0):
 
 def _scenario(spec):
     """The :class:`~setmembership.simulate.Scenario` of a run of :func:`run_specs`."""
-    from .simulate import paper_scenario, payload_scenario
+    from ..simulate import paper_scenario, payload_scenario
 
     if spec.get("scenario", "paper") == "payload":
         return payload_scenario(actuator_hz=spec["actuator_hz"], t_final=spec["t_final"])
@@ -256,11 +256,11 @@ def _scenario(spec):
 
 
 def _controller(spec, scenario=None):
-    from .control import (ComputedTorqueController, KalmanEstimator, SlotineLiController, UnfalsifiedController,
+    from ..control import (ComputedTorqueController, KalmanEstimator, SlotineLiController, UnfalsifiedController,
                           physical_prior)
-    from .estimators.ellipsoid import EllipsoidEstimator
-    from .estimators.polytope import PolytopeEstimator
-    from .sets import Box
+    from ..estimators.ellipsoid import EllipsoidEstimator
+    from ..estimators.polytope import PolytopeEstimator
+    from ..sets import Box
 
     lo, up = physical_prior()
     kind, est = spec["controller"], spec["estimator"]
@@ -279,17 +279,17 @@ def _controller(spec, scenario=None):
         return UnfalsifiedController(EllipsoidEstimator.from_box(lo, up, on_inconsistent="status"),
                                      auto_reset=auto_reset)
     if est == "ellipsoid-drift":
-        from .simulate import payload_drift_bound
+        from ..simulate import payload_drift_bound
 
         delta = payload_drift_bound(_scenario(spec) if scenario is None else scenario)
         return UnfalsifiedController(EllipsoidEstimator.from_box(lo, up, on_inconsistent="status", drift=delta),
                                      auto_reset=auto_reset)
     if est == "exact":
-        from .estimators.exact_polytope import ExactPolytopeEstimator
+        from ..estimators.exact_polytope import ExactPolytopeEstimator
 
         return UnfalsifiedController(ExactPolytopeEstimator.from_box(lo, up, on_inconsistent="status"))
     if est == "validated":
-        from .estimators.validated import ValidatedEstimator
+        from ..estimators.validated import ValidatedEstimator
 
         return UnfalsifiedController(ValidatedEstimator(Box(lo, up), on_inconsistent="status"))
     raise ValueError(f"unknown run {spec}")
@@ -366,7 +366,7 @@ def run_one(spec):
     extra : dict
         ``n_validations``, ``n_fallbacks`` (validated estimator), ``error``.
     """
-    from .simulate import simulate
+    from ..simulate import simulate
 
     extra = {"error": None, "n_validations": None, "n_fallbacks": None}
     try:
@@ -608,13 +608,13 @@ def set_snapshots(res, interval=1, instants=(5, 30, 495), dims=((0, 1), (2, 3)),
         ``polygon`` (vertices, (p, 2)), ``parallelotope`` (vertices, (q, 2)), ``truth``, ``ell_centre``, ``lp_centre``,
         ``volume_ratio`` (4-D, ellipsoid / polytope; None when not computable).
     """
-    from .control import physical_prior
-    from .estimators.base import prior_ball
-    from .estimators.ellipsoid import EllipsoidEstimator
-    from .estimators.parallelotope import ParallelotopeEstimator
-    from .estimators.polytope import PolytopeEstimator
-    from .plants.two_link import TwoLinkArm
-    from .sets import Box, Polytope
+    from ..control import physical_prior
+    from ..estimators.base import prior_ball
+    from ..estimators.ellipsoid import EllipsoidEstimator
+    from ..estimators.parallelotope import ParallelotopeEstimator
+    from ..estimators.polytope import PolytopeEstimator
+    from ..plants.two_link import TwoLinkArm
+    from ..sets import Box, Polytope
 
     lo, up = physical_prior()
     ts = res.scenario.sample_time
@@ -1187,7 +1187,7 @@ def _setup_points(runs):
                     "one inconsistent with it; the restarted set's centre enters the loop after the computation "
                     "delay (`auto_reset=True`)"))
     if any(r.get("scenario") == "payload" for r in runs):
-        from .simulate import payload_drift_bound, payload_scenario
+        from ..simulate import payload_drift_bound, payload_scenario
 
         sc = payload_scenario(t_final=max(r["t_final"] for r in runs if r.get("scenario") == "payload"))
         delta = payload_drift_bound(sc)
@@ -1267,7 +1267,7 @@ def render_report(metrics):
               + ("" if warm is None else f"; of which {warm:.1f} s warm-up: numba compilation or cache loading, "
                  "not charged to any run")
               + "). Verdicts are computed from `metrics.json` "
-              "by `setmembership.paper.evaluate_claims`: " + ", ".join(f"{v} {k}" for k, v in sorted(counts.items()))
+              "by `setmembership.experiments.paper.evaluate_claims`: " + ", ".join(f"{v} {k}" for k, v in sorted(counts.items()))
               + ".", "", "## The paper's claims", "", claims_table(claims), "",
               "## Where the paper is ambiguous, and the reading taken", "",
               "| Setup point | Paper | Reading taken here |", "|---|---|---|"]
@@ -1277,7 +1277,7 @@ def render_report(metrics):
               f"*No blow-up*: the simulation reached its horizon (states and torques stayed below the "
               f"simulator's limits). *Tracks*: no blow-up and max \\|e\\| after the 1 s start-up below "
               f"{TRACKING_MAX_ERROR_DEG:g} deg on both joints (`TRACKING_MAX_ERROR_DEG` in "
-              "`setmembership.paper`; \"-\": horizon of 1 s, nothing after the start-up). *Wall*: the run's own "
+              "`setmembership.experiments.paper`; \"-\": horizon of 1 s, nothing after the start-up). *Wall*: the run's own "
               "time, after the warm-up.", "",
               "| Controller | Centre | Scenario | Actuator | Torque data | Horizon (s) | No blow-up | Tracks "
               "| max \\|e\\| after 1 s (deg) "
@@ -1378,11 +1378,11 @@ def reproduce(out="results", quick=False, progress=None, workers=None, figures=T
     ------
     ValueError
         If ``workers`` is not a positive integer.
-    setmembership.compare.OutputDirError
+    setmembership.experiments.compare.OutputDirError
         If ``out`` cannot be written or holds other files (checked before any
         computation).
     """
-    from .compare import OutputDirectory
+    from .output import OutputDirectory
 
     t_start = time.perf_counter()
     if workers is None:
@@ -1442,7 +1442,7 @@ def _reproduce_into(tmp, t_start, quick, progress, workers, figures):
     files = ["metrics.json", "report.md"]
     figure_note = None
     if figures:
-        from . import plotting
+        from .. import plotting
 
         if not plotting.available():
             figures = False

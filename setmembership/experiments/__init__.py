@@ -1,0 +1,24 @@
+"""The commands' jobs: experiments built on the library, one module each.
+
+Everything above this package is the engine (plant rows -> estimator -> set ->
+centre -> controller, and the closed loop); the modules here use it to answer
+questions and write reports, and :mod:`setmembership.cli` puts a command on
+each of them:
+
+* :mod:`~setmembership.experiments.paper` -- the seed paper's unfalsified
+  adaptive control of the two-link arm, its runs and its claims as data
+  (``setmembership reproduce``);
+* :mod:`~setmembership.experiments.compare` -- ellipsoid, parallelotope and
+  exact polytope against the exact set over random trials
+  (``setmembership compare``);
+* :mod:`~setmembership.experiments.robot` -- the closed loop on URDF arms over
+  perturbed trials (``setmembership robot``);
+* :mod:`~setmembership.experiments.output` -- what they share: the output
+  directory that is replaced as a whole, the serial executor and the trial
+  loop.
+
+The identification of a robot from a measured log (``setmembership identify``)
+is :mod:`setmembership.identification`: a log is one more source of strips.
+"""
+
+__all__ = ["paper", "compare", "robot", "output"]
