@@ -8,7 +8,8 @@ Usage (from the repository root)::
 copies the run's figures to ``docs/reproduction/`` (Fig. 5 also to
 ``docs/_static/`` for the README), writes the run's header line and claims table
 and the readings of the paper's open points from its ``report.md`` to
-``docs/_generated/reproduce_summary.md``, ``reproduce_claims.md`` and
+``docs/_generated/reproduce_summary.md``, ``reproduce_claims.md``,
+``reproduce_draws.md`` (the cheap runs over the perturbed draws) and
 ``reproduce_readings.md`` (included by ``docs/reproduction.md``),
 and replaces the claims table in ``README.md`` between the markers
 ``<!-- claims:begin -->`` and ``<!-- claims:end -->``. Nothing is typed by hand:
@@ -33,11 +34,13 @@ def section(lines, heading):
 
 
 def sections(report):
-    """The header line (runs, wall time, verdict counts), the claims table and the readings of ``report.md``."""
+    """The header line, the claims table, the readings and the draws' table of ``report.md``."""
     lines = report.splitlines()
     summary = next(line for line in lines if "simulated runs" in line)
+    draws = "## The cheap runs over the draws"
     return (summary, section(lines, "## The paper's claims"),
-            section(lines, "## Where the paper is ambiguous, and the reading taken"))
+            section(lines, "## Where the paper is ambiguous, and the reading taken"),
+            section(lines, draws) if draws in lines else "(this run had one draw of each run)")
 
 
 def main(argv=None):
@@ -47,7 +50,7 @@ def main(argv=None):
         return 2
     run = argv[0]
     with open(os.path.join(run, "report.md"), encoding="utf-8") as fh:
-        summary, table, readings = sections(fh.read())
+        summary, table, readings, draws = sections(fh.read())
     out = os.path.join(ROOT, "docs", "_generated")
     os.makedirs(out, exist_ok=True)
     with open(os.path.join(out, "reproduce_summary.md"), "w", encoding="utf-8") as fh:
@@ -56,6 +59,8 @@ def main(argv=None):
         fh.write(HEAD + table + "\n")
     with open(os.path.join(out, "reproduce_readings.md"), "w", encoding="utf-8") as fh:
         fh.write(HEAD + readings + "\n")
+    with open(os.path.join(out, "reproduce_draws.md"), "w", encoding="utf-8") as fh:
+        fh.write(HEAD + draws + "\n")
     for name in FIGURES:
         src = os.path.join(run, name)
         if os.path.exists(src):

@@ -2,7 +2,7 @@
 
 Sub-commands:
 
-* ``setmembership reproduce [--out results] [--quick] [--workers K]`` -- the
+* ``setmembership reproduce [--out results] [--quick] [--workers K] [--draws D] [--seed N]`` -- the
   simulation of Tsao and Safonov's paper for every controller and actuator,
   with figures, ``metrics.json`` and ``report.md``
   (:func:`setmembership.experiments.paper.reproduce`);
@@ -472,6 +472,11 @@ def build_parser():
                      help="short smoke run (1 s horizon, fewer runs, one process, a few seconds after compilation)")
     rep.add_argument("--workers", type=_positive_int, default=None,
                      help="worker processes for the LP runs, >= 1 (default: min(2, CPUs); 1: no pool)")
+    rep.add_argument("--draws", type=_positive_int, default=None,
+                     help="draws of each cheap run, the nominal one included: every claim that reads one is also "
+                          "judged on perturbed draws (disturbance phases, half-widths x (1 +- 1e-9)); >= 1 "
+                          "(default 8, 3 with --quick; 1: nominal only)")
+    rep.add_argument("--seed", type=_seed, default=0, help="seed of the perturbed draws, >= 0 (default 0)")
     rep.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     rep.add_argument("--no-progress", action="store_true", help="no progress output")
 
@@ -663,14 +668,20 @@ def _reproduce(args, bar, say):
     replacing = _replacing(args.out)
     _figures(args, say)  # the note on a missing matplotlib, now; report.md says it too
     with _CompileNotice(say):
-        m = reproduce(args.out, quick=args.quick, progress=bar, workers=args.workers, figures=not args.no_figures)
+        m = reproduce(args.out, quick=args.quick, progress=bar, workers=args.workers, figures=not args.no_figures,
+                      draws=args.draws, seed=args.seed)
     counts = {}
     for c in m["claims"]:
         counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
     print(f"{len(m['runs'])} runs in {m['wall_time_s']:.1f} s (warm-up {m['warm_up_s']:.1f} s); claims: "
           + ", ".join(f"{v} {k}" for k, v in sorted(counts.items())))
+    draws = m["draws"]["count"]
     for c in m["claims"]:
-        print(f"  [{c['verdict']}] {c['claim']}")
+        over = c.get("over_draws")
+        spread = ""
+        if over is not None and len(set(over["verdicts"])) > 1:
+            spread = f" ({sum(v == c['verdict'] for v in over['verdicts'])} of {draws} draws)"
+        print(f"  [{c['verdict']}{spread}] {c['claim']}")
     print(f"wrote {', '.join(m['files'])} to {args.out}" + (" (replacing the previous run)" if replacing else ""))
     return 0
 

@@ -364,3 +364,14 @@ __all__ += ["LP_TIEBREAK_SIFT_START", "LP_TIEBREAK_SIFT_ADD"]
 LP_SIFT_HOT = 8
 
 __all__ += ["LP_SIFT_HOT"]
+
+#: Reproduction: draws of each cheap (compiled-loop) run, the nominal one included. The
+#: unfalsified loop is chaotic: one draw of it can mislead, so every claim that reads these
+#: runs is also judged on the perturbed draws (disturbance phases drawn, half-widths scaled by
+#: ``1 + REPRODUCE_DRAW_BOUND_PERTURBATION u``, ``u`` uniform in [-1, 1]).
+REPRODUCE_DRAWS = 8
+#: Draws of a ``quick`` reproduction.
+REPRODUCE_QUICK_DRAWS = 3
+#: Reproduction: relative change of the strips' half-widths in a perturbed draw.
+REPRODUCE_DRAW_BOUND_PERTURBATION = 1e-9
+__all__ += ["REPRODUCE_DRAWS", "REPRODUCE_QUICK_DRAWS", "REPRODUCE_DRAW_BOUND_PERTURBATION"]

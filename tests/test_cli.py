@@ -224,6 +224,8 @@ def _one_error_line(capsys, args):
     (["compare", "--trials", "2.5"], "--trials"),
     (["compare", "--plant", "pendulum"], "--plant"),
     (["reproduce", "--workers", "0"], "--workers"),
+    (["reproduce", "--draws", "0"], "--draws"),
+    (["reproduce", "--seed", "-1"], "--seed"),
     (["reproduce", "--workers", "-3"], "--workers"),
     (["frobnicate"], "invalid choice"),
     ([], "required"),

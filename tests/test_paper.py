@@ -320,3 +320,57 @@ def test_claims_are_data_one_rule_each():
     claims = [rule(runs) for rule in paper.CLAIM_RULES]
     assert paper.evaluate_claims(runs) == [c.as_dict() for c in claims if c is not None]
     assert all(isinstance(c, paper.Claim) and c.verdict in verdicts for c in claims if c is not None)
+
+
+def test_draw_perturbation_nominal_first_then_seeded_draws():
+    assert paper.draw_perturbation(0) == {"draw": 0, "phase": [0.0, 0.0], "bound_scale": 1.0}
+    a, b = paper.draw_perturbation(3, seed=1), paper.draw_perturbation(3, seed=1)
+    assert a == b and a != paper.draw_perturbation(4, seed=1) and a != paper.draw_perturbation(3, seed=2)
+    assert all(0.0 <= p < 2 * math.pi for p in a["phase"])
+    assert 0 < abs(a["bound_scale"] - 1.0) <= paper.config.REPRODUCE_DRAW_BOUND_PERTURBATION
+    for bad in (-1, 1.5):
+        with pytest.raises(ValueError, match="draw"):
+            paper.draw_perturbation(bad)
+
+
+def test_a_drawn_spec_changes_the_disturbance_phase_and_the_half_widths_only():
+    spec = next(s for s in paper.run_specs() if s["estimator"] == "ellipsoid" and not s["heavy"])
+    nominal_sc, nominal = paper._scenario(spec), paper._controller(spec)
+    drawn = dict(spec, **paper.draw_perturbation(2))
+    sc, ctl = paper._scenario(drawn), paper._controller(drawn)
+    assert list(nominal_sc.disturbance_phase) == [0.0, 0.0] and list(nominal.dbar) == [2.0, 4.0]  # the paper's
+    assert list(sc.disturbance_phase) == drawn["phase"]
+    assert list(ctl.dbar) == [2.0 * drawn["bound_scale"], 4.0 * drawn["bound_scale"]] and ctl.dbar[0] != 2.0
+    assert list(sc.disturbance_amplitude) == list(nominal_sc.disturbance_amplitude)
+
+
+def test_claims_over_draws_judge_only_the_claims_that_read_a_drawn_run():
+    runs = _paperlike()
+    ell = [i for i, r in enumerate(runs) if r["estimator"] == "ellipsoid"]
+    # two draws of the ellipsoid runs: in the second one the estimates miss the square waves
+    good = {i: copy.deepcopy(runs[i]) for i in ell}
+    bad = {i: dict(copy.deepcopy(runs[i]), theta_rel_error_end_of_interval=[0.9] * 10) for i in ell}
+    over = paper.claims_over_draws(runs, [good, bad])
+    claims = paper.evaluate_claims(runs)
+    assert len(over) == len(claims)
+    by = dict(zip((c["claim"] for c in claims), over))
+    ell_claim = next(k for k in by if k.startswith("Fig. 5 with the ellipsoid"))
+    assert by[ell_claim]["draws"] == 3 and by[ell_claim]["verdicts"][:2] == ["reproduced"] * 2
+    assert by[ell_claim]["verdicts"][2] != "reproduced"
+    # the Fig. 4 ordering reads only the LP and Slotine-Li runs, none of which is drawn
+    assert by[next(k for k in by if k.startswith("Fig. 4: smallest"))] is None
+    assert paper._over_draws(by[ell_claim]).endswith("(of 3 draws)")
+    assert "reproduced in all 3 draws" == paper._over_draws({"draws": 3, "verdicts": ["reproduced"] * 3})
+    assert paper.claims_over_draws(runs, []) == [None] * len(claims)  # one draw: nothing to judge again
+    table = paper.claims_table([dict(c, over_draws=o) for c, o in zip(claims, over)])
+    assert "| Over the draws |" in table.splitlines()[0] and "(of 3 draws)" in table
+
+
+def test_reproduce_rejects_bad_draws_and_seeds_before_writing(tmp_path):
+    out = tmp_path / "r"
+    for bad in (0, -2, 1.5, True):
+        with pytest.raises(ValueError, match="draws"):
+            paper.reproduce(str(out), quick=True, draws=bad)
+    with pytest.raises(ValueError, match="seed"):
+        paper.reproduce(str(out), quick=True, seed=-1)
+    assert not out.exists()

@@ -75,6 +75,8 @@ __all__ = [
     "Claim",
     "CLAIM_RULES",
     "evaluate_claims",
+    "draw_perturbation",
+    "claims_over_draws",
     "render_report",
     "claims_table",
     "set_snapshots",
@@ -248,10 +250,13 @@ def _scenario(spec):
     from ..simulate import paper_scenario, payload_scenario
 
     if spec.get("scenario", "paper") == "payload":
-        return payload_scenario(actuator_hz=spec["actuator_hz"], t_final=spec["t_final"])
-    sc = paper_scenario(actuator_hz=spec["actuator_hz"], torque_data=spec["torque_data"], t_final=spec["t_final"])
-    if spec.get("switch_times", "known") == "unknown":
-        sc.reset_on_switch = False
+        sc = payload_scenario(actuator_hz=spec["actuator_hz"], t_final=spec["t_final"])
+    else:
+        sc = paper_scenario(actuator_hz=spec["actuator_hz"], torque_data=spec["torque_data"], t_final=spec["t_final"])
+        if spec.get("switch_times", "known") == "unknown":
+            sc.reset_on_switch = False
+    if spec.get("phase") is not None:  # a perturbed draw (draw_perturbation)
+        sc.disturbance_phase = np.asarray(spec["phase"], dtype=float).copy()
     return sc
 
 
@@ -264,6 +269,10 @@ def _controller(spec, scenario=None):
 
     lo, up = physical_prior()
     kind, est = spec["controller"], spec["estimator"]
+    if scenario is None:
+        scenario = _scenario(spec)
+    # the strips' half-widths: twice the disturbance amplitude (the paper's (2, 4)), scaled in a perturbed draw
+    dbar = 2.0 * np.asarray(scenario.disturbance_amplitude, dtype=float) * float(spec.get("bound_scale", 1.0))
     auto_reset = spec.get("auto_reset")
     auto_reset = spec.get("switch_times", "known") == "unknown" if auto_reset is None else bool(auto_reset)
     if kind == "slotine-li":
@@ -272,27 +281,70 @@ def _controller(spec, scenario=None):
         return ComputedTorqueController(None)  # the true parameter of every sample
     if kind == "kalman":
         kf = KalmanEstimator.from_box(lo, up, rows_per_sample=2)
-        return UnfalsifiedController(kf, switching="every-sample")
+        return UnfalsifiedController(kf, dbar=dbar, switching="every-sample")
     if est == "lp":
-        return UnfalsifiedController(PolytopeEstimator(Box(lo, up), on_inconsistent="status"))
+        return UnfalsifiedController(PolytopeEstimator(Box(lo, up), on_inconsistent="status"), dbar=dbar)
     if est == "ellipsoid":
-        return UnfalsifiedController(EllipsoidEstimator.from_box(lo, up, on_inconsistent="status"),
+        return UnfalsifiedController(EllipsoidEstimator.from_box(lo, up, on_inconsistent="status"), dbar=dbar,
                                      auto_reset=auto_reset)
     if est == "ellipsoid-drift":
         from ..simulate import payload_drift_bound
 
-        delta = payload_drift_bound(_scenario(spec) if scenario is None else scenario)
+        delta = payload_drift_bound(scenario)
         return UnfalsifiedController(EllipsoidEstimator.from_box(lo, up, on_inconsistent="status", drift=delta),
-                                     auto_reset=auto_reset)
+                                     dbar=dbar, auto_reset=auto_reset)
     if est == "exact":
         from ..estimators.exact_polytope import ExactPolytopeEstimator
 
-        return UnfalsifiedController(ExactPolytopeEstimator.from_box(lo, up, on_inconsistent="status"))
+        return UnfalsifiedController(ExactPolytopeEstimator.from_box(lo, up, on_inconsistent="status"), dbar=dbar)
     if est == "validated":
         from ..estimators.validated import ValidatedEstimator
 
-        return UnfalsifiedController(ValidatedEstimator(Box(lo, up), on_inconsistent="status"))
+        return UnfalsifiedController(ValidatedEstimator(Box(lo, up), on_inconsistent="status"), dbar=dbar)
     raise ValueError(f"unknown run {spec}")
+
+
+def draw_perturbation(draw, seed=0):
+    """The perturbation of draw ``draw`` of a cheap run: disturbance phases and a half-width factor.
+
+    The unfalsified loop is chaotic: a change of the strips' half-widths in
+    the ninth digit can move a run's tracking error by a factor of several.
+    Draw 0 is the nominal run (phases 0, factor 1). Draw ``d > 0`` draws from
+    ``numpy.random.default_rng((seed, d))`` the disturbance phases
+    :math:`\\phi_i` uniform in :math:`[0, 2\\pi)` (the disturbance
+    :math:`d_i = A_i \\sin(2\\pi f_i t + \\phi_i)` keeps its amplitude and
+    frequency) and the factor :math:`1 + \\epsilon u` of the half-widths
+    :math:`\\bar d = 2 A`, with ``u`` uniform in [-1, 1] and
+    :math:`\\epsilon` = ``config.REPRODUCE_DRAW_BOUND_PERTURBATION``. Every
+    cheap run of a draw shares its perturbation, so that the controllers are
+    compared on the same disturbance.
+
+    Parameters
+    ----------
+    draw, seed : int
+
+    Returns
+    -------
+    dict
+        ``draw``, ``phase`` (list of 2, rad) and ``bound_scale``.
+    """
+    if int(draw) != draw or draw < 0:
+        raise ValueError(f"draw must be a non-negative integer, got {draw}")
+    if draw == 0:
+        return {"draw": 0, "phase": [0.0, 0.0], "bound_scale": 1.0}
+    rng = np.random.default_rng((int(seed), int(draw)))
+    phase = rng.uniform(0.0, 2.0 * math.pi, 2)
+    scale = 1.0 + config.REPRODUCE_DRAW_BOUND_PERTURBATION * rng.uniform(-1.0, 1.0)
+    return {"draw": int(draw), "phase": phase.tolist(), "bound_scale": float(scale)}
+
+
+def _draw_count(draws, quick):
+    """The checked number of draws of the cheap runs (the nominal one included)."""
+    if draws is None:
+        draws = config.REPRODUCE_QUICK_DRAWS if quick else config.REPRODUCE_DRAWS
+    if isinstance(draws, bool) or int(draws) != draws or draws < 1:
+        raise ValueError(f"draws must be a positive integer, got {draws}")
+    return int(draws)
 
 
 _WARM = set()  # kinds of run warmed up in this process (each worker process has its own)
@@ -1128,6 +1180,82 @@ CLAIM_RULES = (
 )
 
 
+#: Keys of a run's metrics that say which run it is (read by every claim to find its runs);
+#: a claim that reads any other key of a perturbed run depends on the draw.
+_RUN_IDENTITY = frozenset(("controller", "estimator", "actuator_hz", "torque_data", "switch_times", "scenario",
+                           "auto_reset", "shortened", "t_final", "label", "draw"))
+
+
+class _ReadLog(dict):
+    """A run's metrics that notes in ``log`` whether a claim read a measured value of it."""
+
+    def __init__(self, metrics, log):
+        super().__init__(metrics)
+        self._log = log
+
+    def __getitem__(self, key):
+        if key not in _RUN_IDENTITY:
+            self._log.add(key)
+        return super().__getitem__(key)
+
+    def get(self, key, default=None):
+        if key not in _RUN_IDENTITY:
+            self._log.add(key)
+        return super().get(key, default)
+
+
+def claims_over_draws(runs, drawn):
+    """The verdict of every claim on every draw of the cheap runs.
+
+    Parameters
+    ----------
+    runs : list of dict
+        The nominal runs (:func:`run_metrics` entries), as for :func:`evaluate_claims`.
+    drawn : list of dict
+        One entry per perturbed draw (:func:`draw_perturbation`, draws 1, 2, ...):
+        run index -> the metrics of that run in that draw. Runs without a
+        draw (the LP-based ones) are taken as they are.
+
+    Returns
+    -------
+    list of dict or None
+        For each claim :func:`evaluate_claims` returns, in its order: ``None``
+        when the claim reads no measured value of a drawn run (it depends on
+        no draw), else ``{"draws": D, "verdicts": [...]}`` with the verdict on
+        the nominal run first and then one per perturbed draw.
+    """
+    indices = set().union(*(d.keys() for d in drawn)) if drawn else set()
+    out = []
+    for rule in CLAIM_RULES:
+        log = set()
+        watched = [_ReadLog(r, log) if i in indices else r for i, r in enumerate(runs)]
+        nominal = rule(watched)
+        if nominal is None:
+            continue
+        if not log or not drawn:
+            out.append(None)
+            continue
+        verdicts = [nominal.verdict]
+        for d in drawn:
+            claim = rule([d.get(i, r) for i, r in enumerate(runs)])
+            verdicts.append("not measured" if claim is None else claim.verdict)
+        out.append({"draws": len(verdicts), "verdicts": verdicts})
+    return out
+
+
+def _over_draws(entry):
+    """Words for the verdicts of one claim over the draws (``claims_over_draws``)."""
+    if entry is None:
+        return "nominal only (reads no drawn run)"
+    counts = {}
+    for v in entry["verdicts"]:
+        counts[v] = counts.get(v, 0) + 1
+    if len(counts) == 1:
+        return f"{next(iter(counts))} in all {entry['draws']} draws"
+    order = ("reproduced", "partly", "not reproduced", "not measured")
+    return ", ".join(f"{counts[v]} {v}" for v in order if v in counts) + f" (of {entry['draws']} draws)"
+
+
 def evaluate_claims(runs):
     """Each claim of the paper (its simulation section) with a verdict computed from ``runs``.
 
@@ -1230,12 +1358,49 @@ def claims_table(claims):
     -------
     str
     """
-    lines = ["| Claim of the paper | Paper | Measured here | Verdict | Why |",
-             "|---|---|---|---|---|"]
+    drawn = any("over_draws" in c for c in claims)
+    lines = ["| Claim of the paper | Paper | Measured here | Verdict | " + ("Over the draws | " if drawn else "")
+             + "Why |", "|---|---|---|---|---|" + ("---|" if drawn else "")]
     for c in claims:
-        lines.append("| " + " | ".join(_md_escape(c[k]) for k in ("claim", "paper", "measured", "verdict", "why"))
-                     + " |")
+        cells = [c[k] for k in ("claim", "paper", "measured", "verdict")]
+        if drawn:
+            cells.append(_over_draws(c.get("over_draws")))
+        lines.append("| " + " | ".join(_md_escape(x) for x in cells + [c["why"]]) + " |")
     return "\n".join(lines)
+
+
+def _spread_table(metrics):
+    """Markdown lines: each drawn run's worst max |e| after 1 s and falsifications over the draws."""
+    info = metrics.get("draws") or {}
+    if info.get("count", 1) < 2 or not info.get("runs"):
+        return []
+    runs = metrics["runs"]
+    lines = ["## The cheap runs over the draws", "",
+             f"Each run simulated by the compiled loop is drawn {info['count']} times (draw 0 nominal, the others "
+             "with drawn disturbance phases and half-widths scaled by 1 + u "
+             f"{config.REPRODUCE_DRAW_BOUND_PERTURBATION:g}, seed {info['seed']}; "
+             "`setmembership.experiments.paper.draw_perturbation`): median [range] over the draws.", "",
+             "| Run | max \\|e\\| after 1 s, worse joint (deg): nominal | median [range] "
+             "| Falsifications: nominal | median [range] | Runs with empty sets |", "|---|---|---|---|---|---|"]
+    for j, i in enumerate(info["runs"]):
+        every = [runs[i]] + [d[j] for d in info["drawn_runs"]]
+        err = [_worst(r, "max_tracking_error_after_1s") for r in every]
+        fal = [sum(_vals(r["falsifications_per_interval"])) for r in every]
+        empty = sum(1 for r in every if r["empty_set_samples"])
+
+        def spread(vals, fmt):
+            vals = [v for v in vals if v is not None]
+            if not vals:
+                return "-"
+            return f"{fmt(float(np.median(vals)))} [{fmt(min(vals))}, {fmt(max(vals))}]"
+
+        deg = lambda v: f"{math.degrees(v):.2f}"  # noqa: E731
+        lines.append("| " + " | ".join([
+            _md_escape(_label(runs[i])), _deg(err[0]), spread(err, deg),
+            str(fal[0]) if runs[i]["controller"] == "unfalsified" else "-",
+            spread(fal, lambda v: f"{v:g}") if runs[i]["controller"] == "unfalsified" else "-",
+            f"{empty} of {len(every)}"]) + " |")
+    return lines + [""]
 
 
 def render_report(metrics):
@@ -1273,7 +1438,8 @@ def render_report(metrics):
               "| Setup point | Paper | Reading taken here |", "|---|---|---|"]
     for a, b, c in _setup_points(runs):
         lines.append(f"| {_md_escape(a)} | {_md_escape(b)} | {_md_escape(c)} |")
-    lines += ["", "## All runs", "",
+    lines += [""] + _spread_table(metrics)
+    lines += ["## All runs", "",
               f"*No blow-up*: the simulation reached its horizon (states and torques stayed below the "
               f"simulator's limits). *Tracks*: no blow-up and max \\|e\\| after the 1 s start-up below "
               f"{TRACKING_MAX_ERROR_DEG:g} deg on both joints (`TRACKING_MAX_ERROR_DEG` in "
@@ -1343,7 +1509,7 @@ def _json_default(o):
     raise TypeError(f"not JSON serialisable: {type(o).__name__}")
 
 
-def reproduce(out="results", quick=False, progress=None, workers=None, figures=True):
+def reproduce(out="results", quick=False, progress=None, workers=None, figures=True, draws=None, seed=0):
     """Run the paper's scenario for every controller and write figures, ``metrics.json``, ``report.md``.
 
     The files are written into a temporary directory next to ``out`` that
@@ -1366,18 +1532,31 @@ def reproduce(out="results", quick=False, progress=None, workers=None, figures=T
         1 runs everything in this process).
     figures : bool
         Write the PNG figures (needs matplotlib).
+    draws : int, optional
+        Draws of each cheap (compiled-loop) run, the nominal one included
+        (default ``config.REPRODUCE_DRAWS``, ``config.REPRODUCE_QUICK_DRAWS``
+        when ``quick``; 1: the nominal runs only). Every claim that reads a
+        cheap run is also judged on each perturbed draw
+        (:func:`draw_perturbation`, :func:`claims_over_draws`); the LP-based
+        runs are run once, nominal.
+    seed : int
+        Seed of the perturbed draws.
 
     Returns
     -------
     dict
-        The content of ``metrics.json`` (``units``, ``runs``, ``claims``,
-        ``wall_time_s``, ``warm_up_s``, ``tracking_max_error_deg``, ``quick``,
-        ``workers``, ``files``).
+        The content of ``metrics.json`` (``units``, ``runs``, ``claims`` --
+        each with ``over_draws``, ``None`` when it reads no drawn run --,
+        ``draws`` (``count``, ``seed``, the indices of the drawn ``runs``, each
+        draw's ``perturbation`` and the ``drawn_runs``' metrics per perturbed
+        draw), ``wall_time_s``, ``warm_up_s``, ``tracking_max_error_deg``,
+        ``quick``, ``workers``, ``files``).
 
     Raises
     ------
     ValueError
-        If ``workers`` is not a positive integer.
+        If ``workers`` or ``draws`` is not a positive integer, or ``seed`` a
+        non-negative one.
     setmembership.experiments.compare.OutputDirError
         If ``out`` cannot be written or holds other files (checked before any
         computation).
@@ -1390,18 +1569,24 @@ def reproduce(out="results", quick=False, progress=None, workers=None, figures=T
     if int(workers) != workers or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers}")
     workers = int(workers)
+    draws = _draw_count(draws, quick)
+    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed}")
     if quick:
         workers = 1
     with OutputDirectory(out, OUTPUT_FILES) as tmp:  # fails here, before computing, if out is not writable
-        metrics = _reproduce_into(tmp, t_start, quick, progress, workers, figures)
+        metrics = _reproduce_into(tmp, t_start, quick, progress, workers, figures, draws, int(seed))
     return metrics
 
 
-def _reproduce_into(tmp, t_start, quick, progress, workers, figures):
+def _reproduce_into(tmp, t_start, quick, progress, workers, figures, draws, seed):
     specs = run_specs(quick=quick)
-    total = sum(s["t_final"] for s in specs)
+    light = [i for i, s in enumerate(specs) if not s["heavy"]]
+    drawn_specs = [(d, i, dict(specs[i], **draw_perturbation(d, seed))) for d in range(1, draws) for i in light]
+    total = sum(s["t_final"] for s in specs) + sum(s["t_final"] for _, _, s in drawn_specs)
     done = 0.0
     results = [None] * len(specs)
+    drawn = [{} for _ in range(1, draws)]
 
     def finished(i, item):
         nonlocal done
@@ -1410,9 +1595,16 @@ def _reproduce_into(tmp, t_start, quick, progress, workers, figures):
         if progress is not None:
             progress(done, total, _label(specs[i]))
 
+    def run_draws():  # the cheap runs' perturbed draws, in this process (while the pool runs the LP ones)
+        nonlocal done
+        for d, i, spec in drawn_specs:
+            drawn[d - 1][i] = dict(run_metrics(spec, *run_one(spec)), draw=d)
+            done += spec["t_final"]
+            if progress is not None:
+                progress(done, total, f"{_label(spec)}, draw {d}")
+
     if progress is not None:
         progress(0.0, total, "warm-up")
-    light = [i for i, s in enumerate(specs) if not s["heavy"]]
     heavy = [i for i, s in enumerate(specs) if s["heavy"]]
     # every kind, in this process: forked workers inherit the compiled code, others find it in the cache
     warm_s = warm_up(dict.fromkeys(_kind(s) for s in specs))
@@ -1427,6 +1619,7 @@ def _reproduce_into(tmp, t_start, quick, progress, workers, figures):
         pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init, initargs=(kinds,))
         try:
             futs = {pool.submit(run_one, specs[i]): i for i in heavy}
+            run_draws()
             for fut in as_completed(futs):
                 finished(futs[fut], fut.result())
         except BaseException:
@@ -1436,9 +1629,12 @@ def _reproduce_into(tmp, t_start, quick, progress, workers, figures):
     else:
         for i in heavy:
             finished(i, run_one(specs[i]))
+        run_draws()
 
-    runs = [run_metrics(specs[i], *results[i]) for i in range(len(specs))]
+    runs = [dict(run_metrics(specs[i], *results[i]), draw=0) for i in range(len(specs))]
     claims = evaluate_claims(runs)
+    for claim, entry in zip(claims, claims_over_draws(runs, drawn)):
+        claim["over_draws"] = entry
     files = ["metrics.json", "report.md"]
     figure_note = None
     if figures:
@@ -1458,6 +1654,9 @@ def _reproduce_into(tmp, t_start, quick, progress, workers, figures):
     metrics = {"units": UNITS, "runs": runs, "claims": claims, "wall_time_s": time.perf_counter() - t_start,
                "warm_up_s": warm_s, "tracking_max_error_deg": TRACKING_MAX_ERROR_DEG, "quick": bool(quick),
                "workers": workers, "files": files, "figure_note": figure_note,
+               "draws": {"count": draws, "seed": seed, "runs": [i for i in light] if draws > 1 else [],
+                         "perturbation": [draw_perturbation(d, seed) for d in range(draws)],
+                         "drawn_runs": [[drawn[d][i] for i in light] for d in range(draws - 1)]},
                "notes": "null means 'does not exist' (interval not simulated, run that blew up); JSON has no NaN; "
                         "units: see 'units'"}
     with open(os.path.join(tmp, "report.md"), "w") as fh:
