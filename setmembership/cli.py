@@ -673,9 +673,10 @@ def _reproduce(args, bar, say):
     counts = {}
     for c in m["claims"]:
         counts[c["verdict"]] = counts.get(c["verdict"], 0) + 1
-    print(f"{len(m['runs'])} runs in {m['wall_time_s']:.1f} s (warm-up {m['warm_up_s']:.1f} s); claims: "
-          + ", ".join(f"{v} {k}" for k, v in sorted(counts.items())))
     draws = m["draws"]["count"]
+    drawn = f" and {draws - 1} draws of the {len(m['draws']['runs'])} cheap ones" if draws > 1 else ""
+    print(f"{len(m['runs'])} runs{drawn} in {m['wall_time_s']:.1f} s (warm-up {m['warm_up_s']:.1f} s); claims: "
+          + ", ".join(f"{v} {k}" for k, v in sorted(counts.items())))
     for c in m["claims"]:
         over = c.get("over_draws")
         spread = ""

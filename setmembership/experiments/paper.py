@@ -1427,7 +1427,10 @@ def render_report(metrics):
         lines += [f"**Quick smoke run** ({SHORT_T_FINAL:g} s horizon, fewer runs): the verdicts below are NOT "
                   "those of the paper's 5 s scenario; run `setmembership reproduce` without `--quick`.", ""]
     warm = metrics.get("warm_up_s")
-    lines += [f"{len(runs)} simulated runs, total wall time {metrics['wall_time_s']:.1f} s "
+    info = metrics.get("draws") or {}
+    drawn = (f" (and {info['count'] - 1} perturbed draws of the {len(info['runs'])} cheap ones)"
+             if info.get("count", 1) > 1 and info.get("runs") else "")
+    lines += [f"{len(runs)} simulated runs{drawn}, total wall time {metrics['wall_time_s']:.1f} s "
               f"({metrics['workers']} worker process(es)"
               + ("" if warm is None else f"; of which {warm:.1f} s warm-up: numba compilation or cache loading, "
                  "not charged to any run")
