@@ -304,7 +304,7 @@ def test_paper_loop_centres_by_the_compiled_lp_decide_like_highs(monkeypatch, hz
     every centre by HiGHS, and the all-strips LP falsify at the same samples; the compiled solver gave
     (nearly) every centre."""
     from setmembership import config
-    from setmembership.lp import dense as _small_lp
+    from setmembership.lp import centre as _centre_lp
     from setmembership.control import UnfalsifiedController, physical_prior
     from setmembership.simulate import paper_scenario, simulate
 
@@ -315,15 +315,15 @@ def test_paper_loop_centres_by_the_compiled_lp_decide_like_highs(monkeypatch, hz
         est = cls(Box(lo, up), on_inconsistent="status")
         return simulate(sc, UnfalsifiedController(est)), est
 
-    small0, highs0 = _small_lp.counters["small_lp"], _small_lp.counters["highs"]
+    small0, highs0 = _centre_lp.counters["certified"], _centre_lp.counters["highs"]
     res_small, est_small = run(ExactPolytopeEstimator)
-    n_small = _small_lp.counters["small_lp"] - small0
-    n_highs = _small_lp.counters["highs"] - highs0
+    n_small = _centre_lp.counters["certified"] - small0
+    n_highs = _centre_lp.counters["highs"] - highs0
     n_centres = res_small.falsification_times.size
     assert n_centres > 5 and n_small + n_highs == n_centres
     assert n_highs == est_small.n_centre_fallbacks and n_highs <= max(2, n_centres // 10)
     with monkeypatch.context() as m:
-        m.setattr(config, "SMALL_LP_PRIMAL_RTOL", -1.0)  # nothing certified: every centre by HiGHS
+        m.setattr(config, "LP_PRIMAL_RTOL", -1.0)  # nothing certified: every centre by HiGHS
         res_highs, est_highs = run(ExactPolytopeEstimator)
     assert est_highs.n_centre_fallbacks == n_centres
     res_lp, _ = run(PolytopeEstimator)

@@ -40,7 +40,7 @@ import warnings
 
 import numpy as np
 
-from ..lp import dense as _small_lp
+from ..lp import centre as _centre_lp
 from ..kernels import vertex as vk
 from .. import config, kernels
 from ..lp.highs import row_norms
@@ -520,11 +520,13 @@ class ExactPolytopeEstimator(_RecursiveSet):
         solved around :attr:`center`; when its optimum is unique (strict
         complementarity) it is the answer. Otherwise stage 2 picks, among the
         points with :math:`r \ge r^* - \text{LP\_TIE\_RTOL}\,|r^*|`, the one
-        closest to ``reference`` in the L1 norm. Both stages are solved by the
-        compiled dense solver of :mod:`setmembership.lp.dense`, whose every
-        answer carries a certificate (primal and dual feasibility, duality gap)
-        and a decided uniqueness; without one, HiGHS solves the same LPs
-        (:attr:`n_centre_fallbacks` counts these calls).
+        closest to ``reference`` in the L1 norm. Both stages are solved in one
+        compiled call by the incremental LP's bounded simplex
+        (:func:`setmembership.lp.centre.tiebroken_centre`, the vertices' padded
+        interval hull as the box), whose every answer carries a certificate
+        (primal and dual feasibility, duality gap) and a decided uniqueness;
+        without one, HiGHS solves the same LPs (:attr:`n_centre_fallbacks`
+        counts these calls).
 
         Parameters
         ----------
@@ -541,7 +543,9 @@ class ExactPolytopeEstimator(_RecursiveSet):
         x0 = self.center
         ref = x0 if reference is None else as_vector(reference, "reference", self._n)
         nr = row_norms(A)
-        small = _small_lp.tiebroken_centre(A / nr[:, None], b / nr, x0, ref)
+        lo, hi = self._hull()
+        pad = 1e-3 * (hi - lo) + 1e-9 * (1.0 + np.maximum(np.abs(lo), np.abs(hi)))
+        small = _centre_lp.tiebroken_centre(A / nr[:, None], b / nr, x0, lo - pad, hi + pad, ref)
         if small is not None:
             return small
         self.n_centre_fallbacks += 1

@@ -397,10 +397,11 @@ class _RecursiveSet(DriftOption):
     def _chebyshev_of(self, A, b, reference, small_lp=True):
         """Largest inscribed ball of ``{A x <= b}``, ties broken towards ``reference`` (L1), as in the polytope.
 
-        Both LPs (stage 1 and the L1 tie-break) by the certified compiled solver
-        (:func:`setmembership._small_lp.tiebroken_centre`, solved around
-        :attr:`center`) unless ``small_lp`` is false or it has no certificate;
-        then by HiGHS (``chebyshev_lp``, ``tiebreak_lp``).
+        Both LPs (stage 1 and the L1 tie-break) in one compiled call by the
+        incremental LP's certified bounded simplex
+        (:func:`setmembership.lp.centre.tiebroken_centre`, from :attr:`center`,
+        the padded interval hull as the box) unless ``small_lp`` is false or it
+        has no certificate; then by HiGHS (``chebyshev_lp``, ``tiebreak_lp``).
         """
         from ..lp.highs import chebyshev_lp, tiebreak_lp
 
@@ -409,9 +410,11 @@ class _RecursiveSet(DriftOption):
         nr = row_norms(A)
         An, bn = A / nr[:, None], b / nr
         if small_lp:
-            from ..lp import dense as _small_lp
+            from ..lp import centre as _centre_lp
 
-            out = _small_lp.tiebroken_centre(An, bn, self.center, ref, unique_shortcut=False)
+            lo, hi = self.interval_hull()
+            pad = 1e-3 * (hi - lo) + 1e-9 * (1.0 + np.maximum(np.abs(lo), np.abs(hi)))
+            out = _centre_lp.tiebroken_centre(An, bn, self.center, lo - pad, hi + pad, ref, unique_shortcut=False)
             if out is not None:
                 return out
         res = chebyshev_lp(An, bn)
