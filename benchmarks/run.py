@@ -796,7 +796,7 @@ def bench_exact_loop(t_final, repeat):
     the LP, interleaved in this process; falsification counts per 0.5 s interval
     (between load switches) and the tracking error of the two runs compared.
     """
-    from setmembership.lp import dense as _small_lp
+    from setmembership.lp import centre as _centre_lp
 
     sec = "8 paper loop, exact polytope"
     lo, up = physical_prior()
@@ -812,13 +812,13 @@ def bench_exact_loop(t_final, repeat):
         for make in makers.values():  # warm-up (compilation)
             _loop_run(make, paper_scenario(actuator_hz=hz, torque_data="applied", t_final=min(0.2, t_final)))
         best, res_x, est_x = math.inf, None, None
-        before = dict(_small_lp.counters)
+        before = dict(_centre_lp.counters)
         for _ in range(repeat):
             res, compute, est = _loop_run(makers["exact"], sc)
             if compute < best:
                 best, res_x, est_x = compute, res, est
-        n_small = _small_lp.counters["small_lp"] - before["small_lp"]
-        n_highs = _small_lp.counters["highs"] - before["highs"]
+        n_small = _centre_lp.counters["certified"] - before["certified"]
+        n_highs = _centre_lp.counters["highs"] - before["highs"]
         res_l, compute_l, est_l = _loop_run(makers["lp"], sc)
         edges = 0.5 * np.arange(0, int(math.ceil(t_final / 0.5)) + 1)
         fx = np.histogram(res_x.falsification_times, edges)[0]

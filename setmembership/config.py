@@ -213,8 +213,9 @@ EXACT_MAX_VERTICES = 4000
 #: Exact recursive polytope: default number of facet slots (rounded up to a multiple of 64).
 EXACT_MAX_FACETS = 512
 
-#: Small dense LP solver of the exact polytope's centres (``setmembership.lp.dense``):
-#: an answer is certified when no row is violated by more than this times
+#: The deprecated dense simplex (``setmembership.lp.dense``; the library's LPs use the
+#: ``LP_*`` tolerances below, and the ``SMALL_LP_UNIQUE/ZERO/DEGENERATE_RTOL`` of the
+#: uniqueness verdict of ``setmembership.lp.certify``): an answer is certified when no row is violated by more than this times
 #: ``1 + |h_i| + |g_i|'|z|``.
 SMALL_LP_PRIMAL_RTOL = 1e-9
 

@@ -211,6 +211,15 @@ def test_parallelotope_centre_agrees_with_highs(n):
         assert abs(r - rh) <= 1e-7
 
 
+def test_bad_reference_raises_and_leaves_the_set():
+    est, theta = _exact_with_strips(3, 30, 9)
+    V = est.vertices
+    for bad in (np.array([np.nan, 0.0, 0.0]), np.zeros(2)):
+        with pytest.raises(ValueError, match="reference"):
+            est.chebyshev_center(bad)
+    np.testing.assert_array_equal(est.vertices, V)
+
+
 _JIT_OFF = r"""
 import numpy as np
 from setmembership.lp import centre as lpc

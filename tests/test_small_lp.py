@@ -1,10 +1,19 @@
-"""The compiled small LP solver against HiGHS: random, degenerate, unbounded, infeasible and thin LPs; the centres."""
+"""The deprecated dense simplex (setmembership.lp.dense) against HiGHS, while it exists.
+
+The estimators' centres no longer use it (they use setmembership.lp.centre, tested in
+test_lp_centre.py); these tests keep the module honest until it is removed.
+"""
+
+import warnings
 
 import numpy as np
 import pytest
 
-from setmembership import Box, ExactPolytopeEstimator, ParallelotopeEstimator, config
-from setmembership.lp import dense as _small_lp
+from setmembership import ExactPolytopeEstimator
+
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore", DeprecationWarning)
+    from setmembership.lp import dense as _small_lp
 from setmembership.lp.highs import chebyshev_lp, linprog, row_norms, tiebreak_lp
 
 
@@ -152,67 +161,6 @@ def _exact_with_strips(n, N, seed):
     est = ExactPolytopeEstimator.from_box(-np.ones(n), np.ones(n), on_inconsistent="status")
     est.update_batch(Phi, y, 0.1)
     return est, theta
-
-
-def _highs_centre(est, reference):
-    A, b = est.facets
-    fast = est._unique_chebyshev(A, b)
-    if fast is not None:
-        return fast
-    return est._chebyshev_of(A, b, reference, small_lp=False)
-
-
-@pytest.mark.parametrize("n,N,seed", [(2, 5, 0), (2, 200, 1), (3, 8, 2), (4, 20, 3), (4, 500, 4), (5, 60, 5)])
-def test_exact_polytope_centre_is_highs_tiebroken_centre(n, N, seed):
-    """The compiled centre against the HiGHS path (same LPs), with references inside and outside."""
-    est, theta = _exact_with_strips(n, N, seed)
-    rng = np.random.default_rng(seed)
-    for ref in (None, theta, theta + rng.normal(size=n), 3.0 * np.ones(n)):
-        before = est.n_centre_fallbacks
-        x, r = est.chebyshev_center(ref)
-        xh, rh = _highs_centre(est, est.center if ref is None else ref)
-        scale = 1 + np.abs(xh).max()
-        np.testing.assert_allclose(x, xh, atol=1e-7 * scale)
-        assert abs(r - rh) <= 1e-7 * scale
-        assert est.contains(x) and r > 0
-        assert est.n_centre_fallbacks - before in (0, 1)
-
-
-def test_no_certificate_falls_back_to_highs_and_is_counted(monkeypatch):
-    est, theta = _exact_with_strips(3, 40, 7)
-    x_small, r_small = est.chebyshev_center(theta)
-    before = est.n_centre_fallbacks
-    highs_before = _small_lp.counters["highs"]
-    monkeypatch.setattr(config, "SMALL_LP_PRIMAL_RTOL", -1.0)  # no answer can be certified
-    x, r = est.chebyshev_center(theta)
-    assert est.n_centre_fallbacks == before + 1
-    assert _small_lp.counters["highs"] == highs_before + 1
-    assert _small_lp.counters["reasons"]["stage 1 not certified"] >= 1
-    np.testing.assert_allclose(x, x_small, atol=1e-7)
-    assert abs(r - r_small) <= 1e-7
-
-
-def test_parallelotope_centre_agrees_with_highs():
-    rng = np.random.default_rng(8)
-    n = 4
-    par = ParallelotopeEstimator(Box(-np.ones(n), np.ones(n)))
-    theta = rng.uniform(-0.5, 0.5, n)
-    Phi = rng.normal(size=(50, n))
-    par.update_batch(Phi, Phi @ theta + rng.uniform(-0.1, 0.1, 50), 0.1)
-    for ref in (None, theta, 2 * np.ones(n)):
-        x, r = par.chebyshev_center(ref)
-        xh, rh = par._chebyshev_of(*par.halfspaces(), ref, small_lp=False)
-        np.testing.assert_allclose(x, xh, atol=1e-7)
-        assert abs(r - rh) <= 1e-7
-
-
-def test_bad_reference_raises_and_leaves_the_set():
-    est, theta = _exact_with_strips(3, 30, 9)
-    V = est.vertices
-    for bad in (np.array([np.nan, 0.0, 0.0]), np.zeros(2)):
-        with pytest.raises(ValueError, match="reference"):
-            est.chebyshev_center(bad)
-    np.testing.assert_array_equal(est.vertices, V)
 
 
 @pytest.mark.parametrize("n,N,seed", [(2, 30, 10), (3, 60, 11), (4, 300, 12), (6, 80, 13)])

@@ -51,6 +51,8 @@ REASONS = {-1: "stage 1 not certified", -2: "stage 1 radius not positive", -3: "
            -4: "tie-break not certified", -5: "tie-break optimum not unique",
            -6: "tie-break uniqueness undecided", -7: "stage 1 at the artificial bound"}
 
+_BAD_BOX = -100  # not a reason: the box argument is refused
+
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _perturbed_solve(G, h, m, E, hE, lo, up, c, cp, basis, Binv, z, lam, inb, work, M, max_iter, tols, every,
@@ -175,7 +177,7 @@ def centre_kernel(An, bn, x0, L, U, ref, unique_shortcut, G, fw, iw, inb, rs, to
     """Both stages (see the module notes) in one call; returns ``(code, radius)``, the centre in ``xout``.
 
     Code 1: the unique stage-1 optimum; 2: the tie-break's point; negative: the reason
-    to ask HiGHS (:data:`REASONS`).
+    to ask HiGHS (:data:`REASONS`), or -100 for a box that is not finite with ``L <= U``.
 
     Parameters
     ----------
@@ -234,6 +236,9 @@ def centre_kernel(An, bn, x0, L, U, ref, unique_shortcut, G, fw, iw, inb, rs, to
     chk = fw[o:o + 5]
     basis1 = iw[0:p1]
     basis2 = iw[p1:p1 + p2]
+    for j in range(n):
+        if not (abs(L[j]) < math.inf and abs(U[j]) < math.inf and L[j] <= U[j]):
+            return _BAD_BOX, 0.0
     # stage 1: rows (a_i, 1), bounds L <= x <= U (r free; an artificial r <= Mr for the bounds' start)
     fin = 0.0
     for i in range(K):
@@ -364,8 +369,6 @@ def tiebroken_centre(An, bn, x0, L, U, reference, unique_shortcut=True):
     U = np.ascontiguousarray(U, dtype=np.float64).reshape(n)
     ref = np.ascontiguousarray(reference, dtype=np.float64).reshape(n)
     x0 = np.ascontiguousarray(x0, dtype=np.float64).reshape(n)
-    if not (np.isfinite(L).all() and np.isfinite(U).all() and (L <= U).all()):
-        raise ValueError("L, U must be a finite box with L <= U")
     nf, ncode = _work_sizes(K, n)
     G = np.empty((K, n + 1))
     fw = np.empty(nf)
@@ -380,6 +383,8 @@ def tiebroken_centre(An, bn, x0, L, U, reference, unique_shortcut=True):
                                  float(config.LP_TIE_RTOL), float(config.LP_FEASIBILITY_TOL),
                                  int(config.LP_REFACTOR_EVERY), int(config.LP_MAX_ITER_FACTOR),
                                  float(config.LP_COST_PERTURBATION), x)
+    if code == _BAD_BOX:
+        raise ValueError("L, U must be a finite box with L <= U")
     if code < 0:
         reason = REASONS[int(code)]
         counters["highs"] += 1

@@ -1,4 +1,9 @@
-r"""A small dense LP solver in numba, with a certificate for every answer (private).
+r"""A small dense LP solver in numba, with a certificate for every answer (deprecated).
+
+**Deprecated.** The library's centres use :mod:`setmembership.lp.centre` (the same
+LPs on the incremental LP's bounded simplex and its certifier,
+:mod:`setmembership.lp.certify`); nothing in the library calls this module, and it
+will be removed. Importing it warns.
 
 The LPs of a centre of the exact polytope are tiny: ``n + 1`` variables (the
 Chebyshev ball) or ``2n + 1`` (its tie-break), tens to a few hundred rows.
@@ -57,12 +62,16 @@ in the kernels (status codes), scratch arrays passed in.
 """
 
 import math
+import warnings
 
 import numba
 import numpy as np
 
 from .. import config
 from ..kernels import _solve_in_place
+
+warnings.warn("setmembership.lp.dense is deprecated: the centres use setmembership.lp.centre (the incremental "
+              "LP's simplex and certifier); this module will be removed", DeprecationWarning, stacklevel=2)
 
 __all__ = [
     "OPTIMAL",
