@@ -13,14 +13,14 @@ whole trajectories :math:`(\theta_1, \dots, \theta_N)`:
     -\delta \le \theta_k - \theta_{k-1} \le \delta .
 
 Its interval hull takes :math:`2n` linear programs in :math:`Nn` variables (sparse,
-solved by HiGHS). This is the reference against which a recursive estimator with a
-drift step (:meth:`setmembership.EllipsoidEstimator.predict`) is measured: every
+solved by HiGHS through :func:`setmembership.lp.highs.sparse_coordinate_bounds`: a
+sparse LP of that width does not fit the dense incremental simplex). This is the
+reference against which a recursive estimator with a drift step (:meth:`setmembership.EllipsoidEstimator.predict`) is measured: every
 recursive outer bound contains it.
 """
 
 import numpy as np
 
-from . import config
 from ._validation import as_float_array, as_vector
 from .sets.drift import as_drift_set
 
@@ -63,7 +63,8 @@ def trajectory_interval_hull(Phi, y, bound, drift, lower, upper, sample=None, ro
         Bad input, or data that no trajectory satisfies (an empty set).
     """
     import scipy.sparse as sp
-    from scipy.optimize import linprog
+
+    from .lp.highs import sparse_coordinate_bounds
 
     Phi = as_float_array(Phi, "Phi", ndim=2)
     R, n = Phi.shape
@@ -99,16 +100,9 @@ def trajectory_interval_hull(Phi, y, bound, drift, lower, upper, sample=None, ro
         A = sp.vstack([S, -S], format="csr")
         rhs = np.concatenate([y + b, b - y])
     bounds = [(lo[j], hi[j]) for j in range(n)] + [(None, None)] * ((N - 1) * n)
-    out_lo, out_hi = np.empty(n), np.empty(n)
-    opts = {"primal_feasibility_tolerance": config.LP_SOLVER_TOL, "dual_feasibility_tolerance": config.LP_SOLVER_TOL}
-    for j in range(n):
-        for sign, out in ((1.0, out_lo), (-1.0, out_hi)):
-            c = np.zeros(N * n)
-            c[k * n + j] = sign
-            res = linprog(c, A_ub=A, b_ub=rhs, bounds=bounds, method="highs", options=opts)
-            if res.status == 2:
-                raise ValueError("no trajectory satisfies the data, the drift bound and the prior (empty set)")
-            if res.status != 0:
-                raise RuntimeError(f"trajectory LP failed: {res.message}")
-            out[j] = sign * res.fun
-    return out_lo, out_hi
+    try:
+        return sparse_coordinate_bounds(A, rhs, bounds, range(k * n, (k + 1) * n))
+    except ValueError:
+        raise ValueError("no trajectory satisfies the data, the drift bound and the prior (empty set)") from None
+    except RuntimeError as err:
+        raise RuntimeError(f"trajectory LP failed: {err}") from None

@@ -561,33 +561,9 @@ class ExactPolytopeEstimator(_RecursiveSet):
         ``[a_i / |a_i|, 1]`` carry positive multipliers (strict complementarity);
         then no tie-break is needed and the second LP is saved.
         """
-        from ..lp.highs import linprog, lp_options
+        from ..lp.highs import unique_chebyshev_lp
 
-        n = self._n
-        x0 = self.center
-        nr = row_norms(A)
-        An = A / nr[:, None]
-        bn = (b - A @ x0) / nr
-        Ac = np.hstack([An, np.ones((An.shape[0], 1))])
-        c = np.zeros(n + 1)
-        c[n] = -1.0
-        opts = dict(lp_options(), presolve=False)
-        try:
-            res = linprog(c, A_ub=Ac, b_ub=bn, bounds=[(None, None)] * (n + 1), method="highs-ds", options=opts)
-        except ValueError:
-            return None
-        if res.status != 0 or res.x is None or getattr(res, "ineqlin", None) is None:
-            return None
-        lam = -np.asarray(res.ineqlin.marginals, dtype=float)
-        top = float(lam.max()) if lam.size else 0.0
-        act = lam > 1e-9 * max(top, 1e-300)
-        if int(act.sum()) < n + 1 or np.linalg.matrix_rank(Ac[act]) < n + 1:
-            return None
-        d = res.x[:n] + 0.0
-        radius = float((bn - An @ d).min())
-        if not radius > 0.0:
-            return None
-        return x0 + d, radius
+        return unique_chebyshev_lp(A, b, self.center)
 
     def contains(self, theta, tol=config.CONTAINS_TOL):
         r"""Whether ``theta`` satisfies every facet, :math:`a^\top x - b \le \text{tol}\max(\|a\|, |b|, |a|^\top|x|)`.

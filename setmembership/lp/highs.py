@@ -32,6 +32,9 @@ __all__ = [
     "chebyshev_lp",
     "tiebreak_lp",
     "support_or_relax",
+    "sparse_coordinate_bounds",
+    "sparse_counters",
+    "unique_chebyshev_lp",
 ]
 
 
@@ -422,7 +425,8 @@ def chebyshev_lp(An, bn, bounded=False):
 
 
 def _chebyshev_framed(An, bn):
-    r"""The Chebyshev LP in the frame :math:`x = x_0 + s z`, :math:`r = sho` (``None`` if no frame helps).
+    r"""The Chebyshev LP in the frame :math:`x = x_0 + s z`, :math:`r = s
+ho` (``None`` if no frame helps).
 
     :math:`x_0` is the midpoint of the axis-aligned rows' bounds (0 on an axis
     without both), :math:`s` the largest :math:`|b_i - a_i^\top x_0|`: a set far
@@ -533,3 +537,107 @@ def tiebreak_lp(An, bn, r1, reference):
     c2 = np.r_[np.zeros(n + 1), np.ones(n)]
     return linprog(c2, A_ub=A2, b_ub=b2, bounds=[(None, None)] * (n + 1) + [(0, None)] * n, method="highs",
                    options=lp_options())
+
+
+# ----------------------------------------------------------------------------
+# Sparse LPs (the trajectory polytope)
+# ----------------------------------------------------------------------------
+
+#: Process-wide tally of the sparse LPs solved by :func:`sparse_coordinate_bounds`.
+sparse_counters = {"lps": 0}
+
+
+def sparse_coordinate_bounds(A, rhs, bounds, columns):
+    r"""The range :math:`[\min x_j, \max x_j]` over :math:`\{x : A x \le \text{rhs}\}` of each ``j`` in ``columns``.
+
+    Two LPs per column, by HiGHS on the sparse matrix (the options of
+    :func:`lp_options`). This is the LP of a polytope with many variables and few
+    entries per row (the trajectory polytope, :math:`N n` variables): the dense
+    incremental simplex of :mod:`setmembership.lp.dual_simplex` would keep an
+    :math:`N n \times N n` basis inverse and dense rows of that width, which does
+    not fit it.
+
+    Parameters
+    ----------
+    A : scipy.sparse matrix (m, p)
+    rhs : ndarray (m,)
+    bounds : list of (low, high)
+        Variable bounds (``None`` for none), as :func:`scipy.optimize.linprog` takes them.
+    columns : sequence of int
+
+    Returns
+    -------
+    lower, upper : ndarray (len(columns),)
+
+    Raises
+    ------
+    ValueError
+        When no point satisfies the rows and bounds (an empty set).
+    RuntimeError
+        When HiGHS fails otherwise.
+    """
+    p = A.shape[1]
+    cols = list(columns)
+    out_lo, out_hi = np.empty(len(cols)), np.empty(len(cols))
+    opts = lp_options()
+    for k, j in enumerate(cols):
+        for sign, out in ((1.0, out_lo), (-1.0, out_hi)):
+            c = np.zeros(p)
+            c[j] = sign
+            res = linprog(c, A_ub=A, b_ub=rhs, bounds=bounds, method="highs", options=opts)
+            sparse_counters["lps"] += 1
+            if res.status == 2:
+                raise ValueError("no point satisfies the rows and the bounds (empty set)")
+            if res.status != 0:
+                raise RuntimeError(f"sparse LP failed: {res.message}")
+            out[k] = sign * res.fun
+    return out_lo, out_hi
+
+
+def unique_chebyshev_lp(A, b, x0):
+    r"""The Chebyshev centre of :math:`\{x : A x \le b\}` by one HiGHS LP, recentred at ``x0``; ``None`` unless unique.
+
+    HiGHS' dual simplex without presolve on :math:`\max r` s.t.
+    :math:`\hat a_i^\top d + r \le (b_i - a_i^\top x_0)/\lVert a_i\rVert`. The optimum
+    is unique when ``n + 1`` rows with linearly independent :math:`(\hat a_i, 1)` carry
+    multipliers above ``1e-9`` times the largest (strict complementarity); then no
+    tie-break is needed. The exact polytope's fallback when its compiled centre
+    (:mod:`setmembership.lp.centre`) has no certificate.
+
+    Parameters
+    ----------
+    A : ndarray (K, n)
+        Rows (nonzero).
+    b : ndarray (K,)
+    x0 : ndarray (n,)
+        A point inside (keeps the numbers small).
+
+    Returns
+    -------
+    (x, radius) or None
+        ``radius`` the evaluated radius at ``x`` (positive).
+    """
+    n = A.shape[1]
+    nr = row_norms(A)
+    An = A / nr[:, None]
+    bn = (b - A @ x0) / nr
+    Ac = np.hstack([An, np.ones((An.shape[0], 1))])
+    c = np.zeros(n + 1)
+    c[n] = -1.0
+    opts = dict(lp_options(), presolve=False)
+    try:
+        res = linprog(c, A_ub=Ac, b_ub=bn, bounds=[(None, None)] * (n + 1), method="highs-ds", options=opts)
+    except ValueError:
+        return None
+    if res.status != 0 or res.x is None or getattr(res, "ineqlin", None) is None:
+        return None
+    lam = -np.asarray(res.ineqlin.marginals, dtype=float)
+    top = float(lam.max()) if lam.size else 0.0
+    act = lam > 1e-9 * max(top, 1e-300)
+    if int(act.sum()) < n + 1 or np.linalg.matrix_rank(Ac[act]) < n + 1:
+        return None
+    d = res.x[:n] + 0.0
+    radius = float((bn - An @ d).min())
+    if not radius > 0.0:
+        return None
+    return x0 + d, radius
