@@ -194,6 +194,8 @@ def certify_basis(G, h, m, E, hE, lo, up, c, basis, z, lam, inb, out):
     dual = 0.0
     dsc = 1.0 + abs(obj)
     for k in range(p):
+        if lam[k] == 0.0:
+            continue  # no term (also for a basis bound at infinity, which only completes a working set)
         f = constraint_rhs(basis[k], lo, up, hE, h, p, me)
         dual += f * lam[k]
         dsc += abs(f * lam[k])
@@ -213,7 +215,8 @@ def verdict(chk, tol):
     ``LP_DUAL_RTOL``, ``LP_GAP_RTOL``, ``SMALL_LP_UNIQUE_RTOL``, ``SMALL_LP_ZERO_RTOL``,
     ``SMALL_LP_DEGENERATE_RTOL``): unique by strict complementarity on ``p`` independent
     constraints; not unique when a multiplier is zero and no other constraint is active
-    (Goldman and Tucker), as in :mod:`setmembership.lp.dense`.
+    (Goldman and Tucker). The verdict of every LP of the library (the incremental LP,
+    :mod:`setmembership.lp.centre`, the deprecated :mod:`setmembership.lp.dense`).
 
     Parameters
     ----------

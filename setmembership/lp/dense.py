@@ -30,9 +30,10 @@ rows active at :math:`z`:
   (smallest row index, for the leaving row and among ties in the ratio test)
   until a step moves, so the method cannot cycle.
 
-**The certificate** (:func:`certificate`): at the final vertex :math:`z` (the
-solution of :math:`G_B z = h_B`) and with :math:`\lambda` on :math:`B` (zero
-elsewhere),
+**The certificate** (:func:`certificate`, the shared certifier
+:func:`setmembership.lp.certify.certify_basis` on this LP with free variables): at
+the final vertex :math:`z` (the solution of :math:`G_B z = h_B`) and with
+:math:`\lambda` on :math:`B` (zero elsewhere),
 
 .. math::
 
@@ -69,6 +70,7 @@ import numpy as np
 
 from .. import config
 from ..kernels import _solve_in_place
+from .certify import certify_basis, verdict
 
 warnings.warn("setmembership.lp.dense is deprecated: the centres use setmembership.lp.centre (the incremental "
               "LP's simplex and certifier); this module will be removed", DeprecationWarning, stacklevel=2)
@@ -312,87 +314,50 @@ def _vertex(G, h, basis, z, work):
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def certificate(G, h, c, z, basis, nb, lam, out):
-    """The certificate's numbers (see the module notes), written to ``out`` (float64, 5).
+def certificate(G, h, c, z, basis, nb, lam, inb, work, out):
+    """The certificate's numbers (see the module notes), written to ``out`` (float64, 5), by the shared certifier.
 
-    The LP is ``max c'z`` s.t. ``G z <= h``; ``basis[:nb]`` holds the working rows and ``lam`` their multipliers.
+    The LP is ``max c'z`` s.t. ``G z <= h``; ``basis[:nb]`` holds the working rows and
+    ``lam`` their multipliers. It is :func:`setmembership.lp.certify.certify_basis` on
+    the same LP with free variables (bounds at infinity): the rows of the working set
+    become the constraint codes ``2p + i``, and a working set of ``nb < p`` rows is
+    completed by ``p - nb`` bounds at infinity with zero multipliers (they take no part
+    in the checks); the uniqueness verdict is then :func:`setmembership.lp.certify.verdict`.
+    ``basis`` is changed during the call and restored, ``lam[nb:]`` set to 0;
+    ``inb`` (uint8, ``2p + m``) and ``work`` (float64, ``>= 2p``) are scratch.
 
     ``out = [primal violation, smallest multiplier / largest, dual residual,
     duality gap, smallest slack of the rows outside the basis]``, each relative
     as in the module notes (the slack relative to ``1 + |h_i| + |g_i|'|z|``).
     """
     m, p = G.shape
-    viol = -math.inf
-    slack = math.inf
-    for i in range(m):
-        t = 0.0
-        sc = 1.0 + abs(h[i])
-        for j in range(p):
-            t += G[i, j] * z[j]
-            sc += abs(G[i, j]) * abs(z[j])
-        e = (t - h[i]) / sc
-        if e > viol:
-            viol = e
-        member = False
-        for k in range(nb):
-            if basis[k] == i:
-                member = True
-        if not member and -e < slack:
-            slack = -e
-    top = 0.0
-    low = math.inf
-    for k in range(nb):
-        top = max(top, abs(lam[k]))
-        low = min(low, lam[k])
-    cn = 0.0
+    lo = work[0:p]
+    up = work[p:2 * p]
+    E = work[0:0].reshape((0, p))
+    hE = work[0:0]
     for j in range(p):
-        cn = max(cn, abs(c[j]))
-    res = 0.0
-    for j in range(p):
-        t = -c[j]
-        a = abs(c[j])
-        for k in range(nb):
-            t += G[basis[k], j] * lam[k]
-            a += abs(G[basis[k], j] * lam[k])
-        res = max(res, abs(t))
-    obj = 0.0
-    for j in range(p):
-        obj += c[j] * z[j]
-    dual = 0.0
-    dsc = 1.0 + abs(obj)
+        lo[j] = -math.inf
+        up[j] = math.inf
     for k in range(nb):
-        dual += h[basis[k]] * lam[k]
-        dsc += abs(h[basis[k]] * lam[k])
-    lsc = cn
+        basis[k] += 2 * p
+    for k in range(nb, p):
+        basis[k] = k  # the bound z_k <= inf: no constraint, multiplier 0
+        lam[k] = 0.0
+    for i in range(2 * p + m):
+        inb[i] = 0
+    for k in range(p):
+        inb[basis[k]] = 1
+    certify_basis(G, h, m, E, hE, lo, up, c, basis, z, lam, inb, out)
     for k in range(nb):
-        for j in range(p):
-            lsc += abs(G[basis[k], j] * lam[k])
-    out[0] = viol
-    out[1] = (low / top) if top > 0.0 else 0.0
-    out[2] = res / lsc if lsc > 0.0 else 0.0
-    out[3] = abs(obj - dual) / dsc
-    out[4] = slack
-
-
-@numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _verdict(chk, nb, p, tol):
-    # -1: not certified; 1: certified, unique; 0: certified, not unique; 2: certified, undecided
-    # tol = [primal, dual, gap, unique, zero, degenerate] (config.SMALL_LP_*)
-    if not (chk[0] <= tol[0] and chk[1] >= -tol[1] and chk[2] <= tol[1] and chk[3] <= tol[2]):
-        return -1
-    if nb == p and chk[1] > tol[3]:
-        return 1
-    if nb == p and chk[1] < tol[4] and chk[4] > tol[5]:
-        return 0
-    if nb < p and chk[4] > tol[5]:
-        return 0  # optimal on a face of dimension p - nb > 0 with no other row near
-    return 2
+        basis[k] -= 2 * p
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _solve_certified(G, h, c, z, basis, inb, lam, d, work, chk, max_iter, tol):
     # active_set_lp, then at an optimum the exact vertex of the basis, the certificate and the verdict
-    code, nb, it = active_set_lp(G, h, c, z, basis, inb, lam, d, work, max_iter)
+    # (the shared ones of setmembership.lp.certify); inb: uint8 (2p + m), the rows' flags at 2p..
+    m, p = G.shape
+    code, nb, it = active_set_lp(G, h, c, z, basis, inb[2 * p:2 * p + m], lam, d, work, max_iter)
     if code != OPTIMAL:
         return code, nb, it, -1
     p = G.shape[1]
@@ -407,8 +372,8 @@ def _solve_certified(G, h, c, z, basis, inb, lam, d, work, chk, max_iter, tol):
             if finite:
                 for j in range(p):
                     z[j] = d[j]
-    certificate(G, h, c, z, basis, nb, lam, chk)
-    return code, nb, it, _verdict(chk, nb, p, tol)
+    certificate(G, h, c, z, basis, nb, lam, inb, work, chk)
+    return code, nb, it, verdict(chk, tol)
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
@@ -522,7 +487,7 @@ def centre_kernel(An, bn, x0, ref, unique_shortcut, fw, iw, inb, tol, tie_rtol, 
     b1 = iw[0:p1]
     b2 = iw[p1:p1 + p2]
     _chebyshev_lp(An, bn, x0, G1, h1, c1, z1)
-    code, nb, it, v = _solve_certified(G1, h1, c1, z1, b1, inb[:K], lam1, d1, w1, chk, iter_factor * (K + p1), tol)
+    code, nb, it, v = _solve_certified(G1, h1, c1, z1, b1, inb[:2 * p1 + K], lam1, d1, w1, chk, iter_factor * (K + p1), tol)
     if code != OPTIMAL or v < 0:
         return -1, 0.0
     for j in range(n):
@@ -537,7 +502,7 @@ def centre_kernel(An, bn, x0, ref, unique_shortcut, fw, iw, inb, tol, tie_rtol, 
             return 1, r1
     r_min = r1 - tie_rtol * abs(r1)
     _tiebreak_lp(An, bn, r_min, ref, xout, G2, h2, c2, z2)
-    code, nb, it, v = _solve_certified(G2, h2, c2, z2, b2, inb[:m2], lam2, d2, w2, chk, iter_factor * (m2 + p2), tol)
+    code, nb, it, v = _solve_certified(G2, h2, c2, z2, b2, inb[:2 * p2 + m2], lam2, d2, w2, chk, iter_factor * (m2 + p2), tol)
     if code != OPTIMAL or v < 0:
         return -4, 0.0
     if v != 1:
@@ -634,7 +599,7 @@ def maximise(c, G, h, z0, max_iter=None):
     if max_iter is None:
         max_iter = config.SMALL_LP_MAX_ITER_FACTOR * (m + p)
     basis = np.zeros(p, dtype=np.int64)
-    inb = np.zeros(m, dtype=np.uint8)
+    inb = np.zeros(2 * p + m, dtype=np.uint8)
     lam = np.zeros(p)
     d = np.zeros(p)
     work = np.empty(2 * p * p + 2 * p)
@@ -815,7 +780,7 @@ def tiebroken_centre(An, bn, x0, reference, unique_shortcut=True):
     p1, p2, m2 = n + 1, 2 * n + 1, K + 1 + 2 * n
     fw = np.empty(K * p1 + K + 4 * p1 + 2 * p1 * p1 + 2 * p1 + m2 * p2 + m2 + 4 * p2 + 2 * p2 * p2 + 2 * p2 + 5)
     iw = np.empty(p1 + p2, dtype=np.int64)
-    inb = np.empty(m2, dtype=np.uint8)
+    inb = np.empty(2 * p2 + m2, dtype=np.uint8)
     x = np.empty(n)
     code, radius = centre_kernel(An, bn, np.ascontiguousarray(x0, dtype=np.float64),
                                  np.ascontiguousarray(reference, dtype=np.float64), bool(unique_shortcut), fw, iw,
