@@ -52,18 +52,18 @@ REASONS = {-1: "stage 1 not certified", -2: "stage 1 radius not positive", -3: "
            -6: "tie-break uniqueness undecided", -7: "stage 1 at the artificial bound"}
 
 _BAD_BOX = -100  # not a reason: the box argument is refused
+_MODES = np.array([0, 1, 0], dtype=np.int64)  # dual, primal, no free rows (see centre_kernel)
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _perturbed_solve(G, h, m, E, hE, lo, up, c, cp, basis, Binv, z, lam, inb, work, M, max_iter, tols, every,
-                     info, rs, eps):
-    # IncrementalLP._run from a dual feasible start: the dual simplex on c' = c + N_B' delta
-    # (delta > 0, spread), then the primal simplex on c from its optimal basis
+def _perturbed_costs(G, h, E, hE, lo, up, c, cp, basis, Binv, z, lam, M, dtol, eps):
+    # IncrementalLP._run's start from a dual feasible basis: c' = c + N_B' delta (delta > 0, spread), so
+    # that the dual simplex on c' does not stall; False when the basis is singular or not dual feasible
     p = c.shape[0]
     ps = G.shape[1]
     me = E.shape[0]
     if not refactor(G, h, E, hE, lo, up, c, basis, Binv, z, lam, M):
-        return 4, 0
+        return False
     top = 0.0
     cn = 0.0
     for k in range(p):
@@ -71,25 +71,18 @@ def _perturbed_solve(G, h, m, E, hE, lo, up, c, cp, basis, Binv, z, lam, inb, wo
         cn = max(cn, abs(c[k]))
     top += cn
     for k in range(p):
-        if lam[k] < -tols[1] * top:
-            return 5, 0
-    a = work[0:p]
+        if lam[k] < -dtol * top:
+            return False
     for j in range(p):
         cp[j] = c[j]
     for k in range(p):
         frac = (k + 1) * 0.6180339887498949
         frac -= math.floor(frac)
         delta = eps * top * (0.5 + frac) + max(-lam[k], 0.0)
-        _normal_into(basis[k], a, G, E, p, ps, me)
+        _normal_into(basis[k], M[0], G, E, p, ps, me)  # M is scratch here
         for j in range(p):
-            cp[j] += a[j] * delta
-    code, it = simplex(G, h, m, E, hE, lo, up, cp, basis, Binv, z, lam, inb, work, 0, max_iter, tols, every, 0,
-                       info, rs)
-    if code != OPTIMAL:
-        return code, it
-    code, it2 = simplex(G, h, m, E, hE, lo, up, c, basis, Binv, z, lam, inb, work, 1, max_iter, tols, every, 0,
-                        info, rs)
-    return code, it + it2
+            cp[j] += M[0, j] * delta
+    return True
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
@@ -144,11 +137,10 @@ def _stage2_setup(n, ref, x1, basis1, E, hE, c2, lo2, up2, basis2, L, U, r_min):
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def _stage1_from_point(G, h, m, An, x0, lo, up, c, basis, Binv, z, lam, inb, work, Ef, hEf, max_iter, tols, every,
-                       info, rs):
-    # the primal simplex from the point (x0, min_i slack_i(x0)): free rows z = that point leave the
-    # basis first (IncrementalLP's free_point start); the basis is returned without them
-    p = c.shape[0]
+def _point_start(An, bn, x0, lo, up, basis, Ef, hEf):
+    # the primal start at (x0 clipped to the box, min_i slack_i): free rows z = that point
+    # (IncrementalLP's free_point start); False if the point is not finite
+    p = basis.shape[0]
     n = p - 1
     for k in range(p):
         for j in range(p):
@@ -156,28 +148,20 @@ def _stage1_from_point(G, h, m, An, x0, lo, up, c, basis, Binv, z, lam, inb, wor
         basis[k] = 2 * p + k
     for j in range(n):
         hEf[j] = min(max(x0[j], lo[j]), up[j])
-    hEf[n] = _min_slack(An, h, hEf[:n])
-    if not abs(hEf[n]) < math.inf:
-        return 4
-    code, it = simplex(G, h, m, Ef, hEf, lo, up, c, basis, Binv, z, lam, inb, work, 1, max_iter, tols, every, p,
-                       info, rs)
-    if code != OPTIMAL:
-        return code
-    for k in range(p):
-        if basis[k] >= 2 * p + p:
-            basis[k] -= p
-        elif basis[k] >= 2 * p:
-            return 4  # a free row could not leave
-    return OPTIMAL
+    hEf[n] = _min_slack(An, bn, hEf[:n])
+    return abs(hEf[n]) < math.inf
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
-def centre_kernel(An, bn, x0, L, U, ref, unique_shortcut, G, fw, iw, inb, rs, tols, vtol, tie_rtol, feas_tol, every,
-                  iter_factor, eps, xout):
+def centre_kernel(An, bn, x0, L, U, ref, unique_shortcut, G, V1, B1, E1, hE1, V2, Binv2, E2, hE2, work, info, chk,
+                  basis1, basis2, inb, rs, ic, tols, vtol, tie_rtol, feas_tol, every, iter_factor, eps, xout):
     """Both stages (see the module notes) in one call; returns ``(code, radius)``, the centre in ``xout``.
 
     Code 1: the unique stage-1 optimum; 2: the tie-break's point; negative: the reason
     to ask HiGHS (:data:`REASONS`), or -100 for a box that is not finite with ``L <= U``.
+    Every array the simplex kernel sees is a whole C-contiguous array (or a row of one),
+    as in :class:`~setmembership.lp.dual_simplex.IncrementalLP`, so that the kernels
+    compiled for it serve here too.
 
     Parameters
     ----------
@@ -192,12 +176,25 @@ def centre_kernel(An, bn, x0, L, U, ref, unique_shortcut, G, fw, iw, inb, rs, to
     unique_shortcut : bool
     G : float64 array (K, n + 1)
         Scratch: the stored rows ``(a_i, 1)``.
-    fw : float64 array
-        Scratch (:func:`_work_sizes`).
-    iw : int64 array (3n + 2,)
-        Scratch: the two bases.
-    inb : uint8 array (>= 5n + 2 + K)
+    V1 : float64 array (7, n + 1)
+        Scratch of stage 1: vertex, multipliers, objective, perturbed objective, bounds, the start point.
+    B1 : float64 array (3, n + 1, n + 1)
+        Scratch of stage 1: basis inverse, factorisation, the free rows.
+    E1, hE1 : float64 arrays (0, n + 1), (0,)
+        Stage 1's (empty) extra rows.
+    V2 : float64 array (6, 2n + 1)
+        Scratch of stage 2 (as ``V1``, the fourth row the tie-break's point).
+    Binv2 : float64 array (2n + 1, 2n + 1)
+    E2, hE2 : float64 arrays (2n, 2n + 1), (2n,)
+        Scratch: the tie-break's rows :math:`\pm x_j - t_j \le \pm x^{ref}_j`.
+    work : float64 array ((2n+1)^2 + 3 (2n+1) + 32,)
+    info : float64 array (2n + 3,)
+    chk : float64 array (5,)
+    basis1, basis2 : int64 arrays (n + 1,), (2n + 1,)
+    inb : uint8 array (>= 6n + 2 + K)
     rs : float64 array (>= 3 (6n + 2 + K))
+    ic : int64 array (3,)
+        ``[0, 1, 0]``: the simplex modes and no free rows, as run-time integers.
     tols, vtol : float64 arrays (3,), (6,)
         Pricing and certificate tolerances (as ``IncrementalLP``).
     tie_rtol, feas_tol : float
@@ -212,33 +209,12 @@ def centre_kernel(An, bn, x0, L, U, ref, unique_shortcut, G, fw, iw, inb, rs, to
     p1 = n + 1
     p2 = 2 * n + 1
     me = 2 * n
-    o = 0
-    Binv = fw[o:o + p2 * p2].reshape((p2, p2))
-    o += p2 * p2
-    M = fw[o:o + p2 * p2].reshape((p2, p2))
-    o += p2 * p2
-    work = fw[o:o + p2 * p2 + 3 * p2 + 2 * _K]
-    o += p2 * p2 + 3 * p2 + 2 * _K
-    z = fw[o:o + p2]
-    lam = fw[o + p2:o + 2 * p2]
-    c = fw[o + 2 * p2:o + 3 * p2]
-    cp = fw[o + 3 * p2:o + 4 * p2]
-    lo = fw[o + 4 * p2:o + 5 * p2]
-    up = fw[o + 5 * p2:o + 6 * p2]
-    info = fw[o + 6 * p2:o + 7 * p2 + 2]
-    o += 7 * p2 + 2
-    Eflat = fw[o:o + me * p2]
-    E = Eflat.reshape((me, p2))
-    Ef = Eflat[:p1 * p1].reshape((p1, p1))
-    o += me * p2
-    hE = fw[o:o + me]
-    o += me
-    chk = fw[o:o + 5]
-    basis1 = iw[0:p1]
-    basis2 = iw[p1:p1 + p2]
     for j in range(n):
         if not (abs(L[j]) < math.inf and abs(U[j]) < math.inf and L[j] <= U[j]):
             return _BAD_BOX, 0.0
+    z1, lam1, c1, cp1, lo1, up1, hEf = V1[0], V1[1], V1[2], V1[3], V1[4], V1[5], V1[6]
+    Binv1, M1, Ef = B1[0], B1[1], B1[2]
+    z2, lam2, c2, x2, lo2, up2 = V2[0], V2[1], V2[2], V2[3], V2[4], V2[5]
     # stage 1: rows (a_i, 1), bounds L <= x <= U (r free; an artificial r <= Mr for the bounds' start)
     fin = 0.0
     for i in range(K):
@@ -247,84 +223,107 @@ def centre_kernel(An, bn, x0, L, U, ref, unique_shortcut, G, fw, iw, inb, rs, to
         G[i, n] = 1.0
     for j in range(n):
         fin = max(fin, abs(L[j]), abs(U[j]))
-    for j in range(n):
-        lo[j] = L[j]
-        up[j] = U[j]
-        c[j] = 0.0
-    lo[n] = -math.inf
-    up[n] = 1e6 * (1.0 + fin)
-    c[n] = 1.0
-    E1 = fw[o:o].reshape((0, p1))
-    hE1 = hE[0:0]
-    Bv1 = fw[0:p1 * p1].reshape((p1, p1))
+        lo1[j] = L[j]
+        up1[j] = U[j]
+        c1[j] = 0.0
+    lo1[n] = -math.inf
+    up1[n] = 1e6 * (1.0 + fin)
+    c1[n] = 1.0
     max_iter = iter_factor * (K + 2 * p2 + me) + 10 * p2
-    code = _stage1_from_point(G, bn, K, An, x0, lo[:p1], up[:p1], c[:p1], basis1, Bv1, z[:p1], lam[:p1], inb,
-                              work, Ef, hE[0:p1], max_iter, tols, every, info, rs)
-    if code != OPTIMAL:
-        # the dual simplex from the bounds' basis (dual feasible), as IncrementalLP's cold start
+    # Up to four simplex runs from one call site and one certificate call (each function that
+    # calls a kernel pays for linking it at compile time): step 0 stage 1 by the primal simplex
+    # from the point (free rows); if that fails, step 1 the dual simplex on perturbed costs from
+    # the bounds' basis (dual feasible) and step 2 the primal cleanup on the true costs; step 3
+    # the tie-break by the primal simplex from the stage-1 vertex.
+    step = 0
+    if not _point_start(An, bn, x0, lo1, up1, basis1, Ef, hEf):
+        step = 1
         for j in range(n):
             basis1[j] = p1 + j
         basis1[n] = n
-        M1 = fw[p2 * p2:p2 * p2 + p1 * p1].reshape((p1, p1))
-        code, it = _perturbed_solve(G, bn, K, E1, hE1, lo[:p1], up[:p1], c[:p1], cp[:p1], basis1, Bv1, z[:p1],
-                                    lam[:p1], inb, work, M1, max_iter, tols, every, info, rs, eps)
-    if code != OPTIMAL:
-        return -1, 0.0
-    for k in range(p1):
-        if basis1[k] == n:
-            return -7, 0.0
-    for i in range(2 * p1 + K):
-        inb[i] = 0
-    for k in range(p1):
-        inb[basis1[k]] = 1
-    certify_basis(G, bn, K, E1, hE1, lo[:p1], up[:p1], c[:p1], basis1, z[:p1], lam[:p1], inb, chk)
-    v = verdict(chk, vtol)
-    if v < 0:
-        return -1, 0.0
-    for j in range(n):
-        xout[j] = z[j] + 0.0
-    r1 = _min_slack(An, bn, xout)
-    if not r1 > 0.0:
-        return -2, 0.0
-    if unique_shortcut:
-        if v == 2:
-            return -3, 0.0
-        if v == 1:
-            return 1, r1
-    # stage 2: the L1 tie-break by the primal simplex from the stage-1 vertex
-    r_min = r1 - tie_rtol * abs(r1)
-    if not _stage2_setup(n, ref, xout, basis1, E, hE, c, lo, up, basis2, L, U, r_min):
-        return -4, 0.0
-    code, it = simplex(G, bn, K, E, hE, lo, up, c, basis2, Binv, z, lam, inb, work, 1, max_iter, tols, every, 0,
-                       info, rs)
-    if code != OPTIMAL:
-        return -4, 0.0
-    for i in range(2 * p2 + me + K):
-        inb[i] = 0
-    for k in range(p2):
-        inb[basis2[k]] = 1
-    certify_basis(G, bn, K, E, hE, lo, up, c, basis2, z, lam, inb, chk)
-    v = verdict(chk, vtol)
+        if not _perturbed_costs(G, bn, E1, hE1, lo1, up1, c1, cp1, basis1, Binv1, z1, lam1, M1, tols[1], eps):
+            return -1, 0.0
+    r1 = 0.0
+    while True:
+        if step == 3:
+            E, hE, lo, up, cc, basis, Binv, z, lam = E2, hE2, lo2, up2, c2, basis2, Binv2, z2, lam2
+            mode, nf = ic[1], ic[2]
+        elif step == 0:
+            E, hE, lo, up, cc, basis, Binv, z, lam = Ef, hEf, lo1, up1, c1, basis1, Binv1, z1, lam1
+            mode, nf = ic[1], p1
+        else:
+            E, hE, lo, up, basis, Binv, z, lam = E1, hE1, lo1, up1, basis1, Binv1, z1, lam1
+            cc = cp1 if step == 1 else c1
+            mode = ic[0] if step == 1 else ic[1]
+            nf = ic[2]
+        code, it = simplex(G, bn, K, E, hE, lo, up, cc, basis, Binv, z, lam, inb, work, mode, max_iter, tols, every,
+                           nf, info, rs)
+        if step == 0:
+            ok = code == OPTIMAL
+            for k in range(p1):
+                if basis1[k] >= 3 * p1:
+                    basis1[k] -= p1  # a row: its code without the free rows
+                elif basis1[k] >= 2 * p1:
+                    ok = False  # a free row could not leave
+            if not ok:
+                step = 1
+                for j in range(n):
+                    basis1[j] = p1 + j
+                basis1[n] = n
+                if not _perturbed_costs(G, bn, E1, hE1, lo1, up1, c1, cp1, basis1, Binv1, z1, lam1, M1, tols[1],
+                                        eps):
+                    return -1, 0.0
+                continue
+        elif step == 1:
+            if code != OPTIMAL:
+                return -1, 0.0
+            step = 2
+            continue
+        elif code != OPTIMAL:
+            return (-1 if step == 2 else -4), 0.0
+        if step != 3:
+            for k in range(p1):
+                if basis1[k] == n:
+                    return -7, 0.0
+            E, hE, cc = E1, hE1, c1  # certified on the LP itself (no free rows, true costs)
+        for i in range(2 * cc.shape[0] + E.shape[0] + K):
+            inb[i] = 0
+        for k in range(cc.shape[0]):
+            inb[basis[k]] = 1
+        certify_basis(G, bn, K, E, hE, lo, up, cc, basis, z, lam, inb, chk)
+        v = verdict(chk, vtol)
+        if step == 3:
+            break
+        # stage 1 answered
+        if v < 0:
+            return -1, 0.0
+        for j in range(n):
+            xout[j] = z1[j] + 0.0
+        r1 = _min_slack(An, bn, xout)
+        if not r1 > 0.0:
+            return -2, 0.0
+        if unique_shortcut:
+            if v == 2:
+                return -3, 0.0
+            if v == 1:
+                return 1, r1
+        r_min = r1 - tie_rtol * abs(r1)
+        if not _stage2_setup(n, ref, xout, basis1, E2, hE2, c2, lo2, up2, basis2, L, U, r_min):
+            return -4, 0.0
+        step = 3
+    # the tie-break answered
     if v < 0:
         return -4, 0.0
     if v != 1:
         return (-5 if v == 0 else -6), 0.0
     xmax = 0.0
     for j in range(n):
-        cp[j] = z[j] + 0.0
-        xmax = max(xmax, abs(cp[j]))
-    if _min_slack(An, bn, cp[:n]) >= min(r1, 0.0) - feas_tol * (1.0 + xmax):
+        x2[j] = z2[j] + 0.0
+        xmax = max(xmax, abs(x2[j]))
+    if _min_slack(An, bn, x2) >= min(r1, 0.0) - feas_tol * (1.0 + xmax):
         for j in range(n):
-            xout[j] = cp[j]
+            xout[j] = x2[j]
     return 2, max(_min_slack(An, bn, xout), 0.0)
-
-
-def _work_sizes(K, n):
-    p2 = 2 * n + 1
-    me = 2 * n
-    nf = 2 * p2 * p2 + p2 * p2 + 3 * p2 + 2 * _K + 7 * p2 + 2 + me * p2 + me + 5
-    ncode = 2 * p2 + me + K
-    return nf, ncode
 
 
 def tiebroken_centre(An, bn, x0, L, U, reference, unique_shortcut=True):
@@ -369,20 +368,19 @@ def tiebroken_centre(An, bn, x0, L, U, reference, unique_shortcut=True):
     U = np.ascontiguousarray(U, dtype=np.float64).reshape(n)
     ref = np.ascontiguousarray(reference, dtype=np.float64).reshape(n)
     x0 = np.ascontiguousarray(x0, dtype=np.float64).reshape(n)
-    nf, ncode = _work_sizes(K, n)
-    G = np.empty((K, n + 1))
-    fw = np.empty(nf)
-    iw = np.empty(3 * n + 2, dtype=np.int64)
-    inb = np.empty(ncode + 1, dtype=np.uint8)
-    rs = np.empty(3 * ncode + 3)
+    p1, p2, me = n + 1, 2 * n + 1, 2 * n
+    ncode = 2 * p2 + me + K
     tols = np.array([config.LP_PRICE_RTOL, config.LP_DUAL_RTOL, config.LP_PRICE_RTOL])
     vtol = np.array([config.LP_PRIMAL_RTOL, config.LP_DUAL_RTOL, config.LP_GAP_RTOL, config.SMALL_LP_UNIQUE_RTOL,
                      config.SMALL_LP_ZERO_RTOL, config.SMALL_LP_DEGENERATE_RTOL])
     x = np.empty(n)
-    code, radius = centre_kernel(An, bn, x0, L, U, ref, bool(unique_shortcut), G, fw, iw, inb, rs, tols, vtol,
-                                 float(config.LP_TIE_RTOL), float(config.LP_FEASIBILITY_TOL),
-                                 int(config.LP_REFACTOR_EVERY), int(config.LP_MAX_ITER_FACTOR),
-                                 float(config.LP_COST_PERTURBATION), x)
+    code, radius = centre_kernel(
+        An, bn, x0, L, U, ref, bool(unique_shortcut), np.empty((K, p1)), np.empty((7, p1)), np.empty((3, p1, p1)),
+        np.empty((0, p1)), np.empty(0), np.empty((6, p2)), np.empty((p2, p2)), np.empty((me, p2)), np.empty(me),
+        np.empty(p2 * p2 + 3 * p2 + 2 * _K), np.empty(p2 + 2), np.empty(5), np.empty(p1, dtype=np.int64),
+        np.empty(p2, dtype=np.int64), np.empty(ncode + 1, dtype=np.uint8), np.empty(3 * ncode + 3), _MODES, tols,
+        vtol, float(config.LP_TIE_RTOL), float(config.LP_FEASIBILITY_TOL), int(config.LP_REFACTOR_EVERY),
+        int(config.LP_MAX_ITER_FACTOR), float(config.LP_COST_PERTURBATION), x)
     if code == _BAD_BOX:
         raise ValueError("L, U must be a finite box with L <= U")
     if code < 0:
