@@ -33,6 +33,7 @@ sends the caller to HiGHS.
 """
 
 import math
+import threading
 
 import numba
 import numpy as np
@@ -155,7 +156,7 @@ def _point_start(An, bn, x0, lo, up, basis, Ef, hEf):
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def centre_kernel(An, bn, x0, L, U, ref, unique_shortcut, G, V1, B1, E1, hE1, V2, Binv2, E2, hE2, work, info, chk,
                   basis1, basis2, inb, rs, ic, tols, vtol, tie_rtol, feas_tol, every, iter_factor, eps, xout):
-    """Both stages (see the module notes) in one call; returns ``(code, radius)``, the centre in ``xout``.
+    r"""Both stages (see the module notes) in one call; returns ``(code, radius)``, the centre in ``xout``.
 
     Code 1: the unique stage-1 optimum; 2: the tie-break's point; negative: the reason
     to ask HiGHS (:data:`REASONS`), or -100 for a box that is not finite with ``L <= U``.
@@ -326,6 +327,23 @@ def centre_kernel(An, bn, x0, L, U, ref, unique_shortcut, G, V1, B1, E1, hE1, V2
     return 2, max(_min_slack(An, bn, xout), 0.0)
 
 
+_LOCAL = threading.local()
+
+
+def _scratch(K, n):
+    """The kernel's scratch arrays for ``K`` rows in dimension ``n`` (kept per thread; the kernel initialises them)."""
+    cache = getattr(_LOCAL, "scratch", None)
+    if cache is None or cache[0] != (K, n):
+        p1, p2, me = n + 1, 2 * n + 1, 2 * n
+        ncode = 2 * p2 + me + K
+        arrays = (np.empty((K, p1)), np.empty((7, p1)), np.empty((3, p1, p1)), np.empty((0, p1)), np.empty(0),
+                  np.empty((6, p2)), np.empty((p2, p2)), np.empty((me, p2)), np.empty(me),
+                  np.empty(p2 * p2 + 3 * p2 + 2 * _K), np.empty(p2 + 2), np.empty(5), np.empty(p1, dtype=np.int64),
+                  np.empty(p2, dtype=np.int64), np.empty(ncode + 1, dtype=np.uint8), np.empty(3 * ncode + 3))
+        cache = _LOCAL.scratch = ((K, n), arrays)
+    return cache[1]
+
+
 def tiebroken_centre(An, bn, x0, L, U, reference, unique_shortcut=True):
     r"""The tie-broken Chebyshev centre of :math:`\{x : \hat A x \le \hat b\}` (unit rows) in the box :math:`[L, U]`.
 
@@ -368,19 +386,14 @@ def tiebroken_centre(An, bn, x0, L, U, reference, unique_shortcut=True):
     U = np.ascontiguousarray(U, dtype=np.float64).reshape(n)
     ref = np.ascontiguousarray(reference, dtype=np.float64).reshape(n)
     x0 = np.ascontiguousarray(x0, dtype=np.float64).reshape(n)
-    p1, p2, me = n + 1, 2 * n + 1, 2 * n
-    ncode = 2 * p2 + me + K
     tols = np.array([config.LP_PRICE_RTOL, config.LP_DUAL_RTOL, config.LP_PRICE_RTOL])
     vtol = np.array([config.LP_PRIMAL_RTOL, config.LP_DUAL_RTOL, config.LP_GAP_RTOL, config.SMALL_LP_UNIQUE_RTOL,
                      config.SMALL_LP_ZERO_RTOL, config.SMALL_LP_DEGENERATE_RTOL])
     x = np.empty(n)
-    code, radius = centre_kernel(
-        An, bn, x0, L, U, ref, bool(unique_shortcut), np.empty((K, p1)), np.empty((7, p1)), np.empty((3, p1, p1)),
-        np.empty((0, p1)), np.empty(0), np.empty((6, p2)), np.empty((p2, p2)), np.empty((me, p2)), np.empty(me),
-        np.empty(p2 * p2 + 3 * p2 + 2 * _K), np.empty(p2 + 2), np.empty(5), np.empty(p1, dtype=np.int64),
-        np.empty(p2, dtype=np.int64), np.empty(ncode + 1, dtype=np.uint8), np.empty(3 * ncode + 3), _MODES, tols,
-        vtol, float(config.LP_TIE_RTOL), float(config.LP_FEASIBILITY_TOL), int(config.LP_REFACTOR_EVERY),
-        int(config.LP_MAX_ITER_FACTOR), float(config.LP_COST_PERTURBATION), x)
+    code, radius = centre_kernel(An, bn, x0, L, U, ref, bool(unique_shortcut), *_scratch(K, n), _MODES, tols, vtol,
+                                 float(config.LP_TIE_RTOL), float(config.LP_FEASIBILITY_TOL),
+                                 int(config.LP_REFACTOR_EVERY), int(config.LP_MAX_ITER_FACTOR),
+                                 float(config.LP_COST_PERTURBATION), x)
     if code == _BAD_BOX:
         raise ValueError("L, U must be a finite box with L <= U")
     if code < 0:
