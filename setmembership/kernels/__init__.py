@@ -29,7 +29,7 @@ codes instead of exceptions (the state arrays change only when a kernel returns
 * :mod:`setmembership.kernels.vertex` -- the double-description cut of the
   exact recursive polytope (facets, vertices and their incidence).
 
-The linear programs (compiled dense simplex, HiGHS wrappers) are not here: they
+The linear programs (the incremental simplex, the centres, HiGHS wrappers) are not here: they
 live with the other LP code.
 """
 
