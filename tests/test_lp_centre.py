@@ -12,7 +12,7 @@ import sys
 import numpy as np
 import pytest
 
-from setmembership import Box, ExactPolytopeEstimator, ParallelotopeEstimator, config
+from setmembership import Box, ExactPolytopeEstimator, ParallelotopeEstimator, config, kernels
 from setmembership.lp import centre as lpc
 from setmembership.lp.highs import chebyshev_lp, linprog, row_norms, tiebreak_lp
 
@@ -255,3 +255,43 @@ def test_same_answers_with_the_jit_off():
         vb = [float(t) for t in b.split()[1:]]
         np.testing.assert_allclose(va, vb, rtol=0, atol=1e-12)
     assert "rect" in off.stdout and "None" not in off.stdout
+
+
+def test_exact_polytope_interior_point_for_qhull():
+    """The interior point of the qhull repair and rebuild: the compiled centre, HiGHS' radius; HiGHS without it."""
+    est, theta = _exact_with_strips(3, 40, 12)
+    A, b = est.facets
+    An, bn = unit(A, b)
+    lo, hi = est.interval_hull()
+    x, r = est._interior_point(An, bn, est.center, lo, hi)
+    ref = chebyshev_lp(An, bn)
+    assert abs(r - ref.value) <= 2 * config.LP_TIE_RTOL * abs(ref.value) + 1e-12
+    assert (An @ x + r <= bn + 1e-12).all()
+    # an infinite box: straight to HiGHS
+    x2, r2 = est._interior_point(An, bn, est.center, np.full(3, -np.inf), hi)
+    assert abs(r2 - ref.value) <= 1e-9
+
+
+def test_repair_gives_the_same_set_with_either_interior_point(monkeypatch):
+    """A strip applied by qhull (the repair path) around the compiled centre and around HiGHS' centre."""
+    rng = np.random.default_rng(13)
+    phi = rng.normal(size=3)
+
+    def repaired(use_compiled):
+        est, theta = _exact_with_strips(3, 40, 12)
+        y = float(phi @ est.center)
+        if not use_compiled:
+            monkeypatch.setattr(lpc, "tiebroken_centre", lambda *a, **k: None)
+        code = est._repair(phi, y, 0.05)
+        monkeypatch.undo()
+        return code, est
+
+    before = lpc.counters["certified"]
+    code_c, est_c = repaired(True)
+    assert lpc.counters["certified"] == before + 1  # the compiled centre gave the point
+    code_h, est_h = repaired(False)
+    assert code_c == code_h == kernels.UPDATED
+    Vc, Vh = est_c.vertices, est_h.vertices
+    assert Vc.shape == Vh.shape and Vc.shape[0] > 4
+    Vc, Vh = Vc[np.lexsort(Vc.T)], Vh[np.lexsort(Vh.T)]
+    np.testing.assert_allclose(Vc, Vh, atol=1e-9)

@@ -301,8 +301,6 @@ class ExactPolytopeEstimator(_RecursiveSet):
         """
         from scipy.spatial import HalfspaceIntersection, QhullError
 
-        from ..lp.highs import chebyshev_lp
-
         self.n_repairs += 1
         n = self._n
         mag = float(np.abs(phi) @ self._vmax[:n])
@@ -314,12 +312,13 @@ class ExactPolytopeEstimator(_RecursiveSet):
         nr = row_norms(A)
         ok = nr > 0
         A, b, nr = A[ok], b[ok], nr[ok]
-        res = chebyshev_lp(A / nr[:, None], b / nr)
+        lo, hi = self._hull()  # the old set's box contains the new one
+        inner = self._interior_point(A / nr[:, None], b / nr, self.center, lo, hi)
         scale = abs(y) + widen + mag
-        if res.status != "optimal" or not res.value > vk.VERTEX_RTOL * scale / max(float(np.abs(phi).max()), 1e-300):
+        if inner is None or not inner[1] > vk.VERTEX_RTOL * scale / max(float(np.abs(phi).max()), 1e-300):
             return kernels.UNRESOLVED
         try:
-            hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), res.x)
+            hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), inner[0])
         except QhullError:
             return kernels.UNRESOLVED
         return self._install(hs.intersections, hs.dual_facets, A, b)
@@ -702,8 +701,6 @@ class ExactPolytopeEstimator(_RecursiveSet):
         """The vertices and facets of ``{A x <= b}`` by qhull around its Chebyshev centre (as :meth:`_repair`)."""
         from scipy.spatial import HalfspaceIntersection, QhullError
 
-        from ..lp.highs import chebyshev_lp
-
         n = self._n
         if n == 1:
             a = A[:, 0]
@@ -721,15 +718,37 @@ class ExactPolytopeEstimator(_RecursiveSet):
         # contains; the Chebyshev LP only when it is too close to a facet for qhull
         x0 = self._V[:int(self._meta[0])].mean(axis=0)
         if not float(((b - A @ x0) / nr).min()) > 1e-6 * scale:
-            res = chebyshev_lp(A / nr[:, None], b / nr)
-            if res.status != "optimal" or not res.value > vk.VERTEX_RTOL * scale:
+            # the box rows [lower, upper] are the last 2n rows of A x <= b (see _k_predict)
+            inner = self._interior_point(A / nr[:, None], b / nr, x0, -b[-n:], b[-2 * n:-n])
+            if inner is None or not inner[1] > vk.VERTEX_RTOL * scale:
                 return kernels.UNRESOLVED
-            x0 = res.x
+            x0 = inner[0]
         try:
             hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), x0)
         except QhullError:
             return kernels.UNRESOLVED
         return self._install(hs.intersections, hs.dual_facets, A, b)
+
+    @staticmethod
+    def _interior_point(An, bn, x0, lo, hi):
+        """A point deep inside ``{An x <= bn}`` (unit rows) for qhull, and its radius; ``None`` if none was found.
+
+        The Chebyshev centre by :func:`setmembership.lp.centre.tiebroken_centre` in the
+        box ``[lo, hi]`` (padded; it must contain the set), the tie-break towards ``x0``
+        when the centre is not unique; HiGHS (``lp.highs.chebyshev_lp``) when that has no
+        certificate (counted in ``lp.centre.counters``).
+        """
+        from ..lp.highs import chebyshev_lp
+
+        pad = 1e-3 * (hi - lo) + 1e-9 * (1.0 + np.maximum(np.abs(lo), np.abs(hi)))
+        if np.isfinite(lo).all() and np.isfinite(hi).all() and (lo <= hi).all():
+            out = _centre_lp.tiebroken_centre(An, bn, x0, lo - pad, hi + pad, x0)
+            if out is not None:
+                return out
+        res = chebyshev_lp(An, bn)
+        if res.status != "optimal":
+            return None
+        return res.x, float(res.value)
 
     def _install(self, pts, dual, A, b):
         """Make the qhull result the state: points ``pts`` on the halfspaces ``dual`` (indices into ``A x <= b``).
