@@ -206,6 +206,9 @@ def centre_kernel(An, bn, x0, L, U, ref, unique_shortcut, G, V1, B1, E1, hE1, V2
         ``config.LP_COST_PERTURBATION``.
     xout : float64 array (n,)
     """
+    # One function on purpose (about 170 lines with this docstring): every kernel it calls is
+    # linked into it at compile time, so the simplex and the certificate are called from here
+    # only (one call site each); the set-up steps are separate kernels.
     K, n = An.shape
     p1 = n + 1
     p2 = 2 * n + 1
