@@ -40,7 +40,7 @@ import warnings
 
 import numpy as np
 
-from ..lp import dense as _small_lp
+from ..lp import centre as _centre_lp
 from ..kernels import vertex as vk
 from .. import config, kernels
 from ..lp.highs import row_norms
@@ -301,8 +301,6 @@ class ExactPolytopeEstimator(_RecursiveSet):
         """
         from scipy.spatial import HalfspaceIntersection, QhullError
 
-        from ..lp.highs import chebyshev_lp
-
         self.n_repairs += 1
         n = self._n
         mag = float(np.abs(phi) @ self._vmax[:n])
@@ -314,12 +312,13 @@ class ExactPolytopeEstimator(_RecursiveSet):
         nr = row_norms(A)
         ok = nr > 0
         A, b, nr = A[ok], b[ok], nr[ok]
-        res = chebyshev_lp(A / nr[:, None], b / nr)
+        lo, hi = self._hull()  # the old set's box contains the new one
+        inner = self._interior_point(A / nr[:, None], b / nr, self.center, lo, hi)
         scale = abs(y) + widen + mag
-        if res.status != "optimal" or not res.value > vk.VERTEX_RTOL * scale / max(float(np.abs(phi).max()), 1e-300):
+        if inner is None or not inner[1] > vk.VERTEX_RTOL * scale / max(float(np.abs(phi).max()), 1e-300):
             return kernels.UNRESOLVED
         try:
-            hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), res.x)
+            hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), inner[0])
         except QhullError:
             return kernels.UNRESOLVED
         return self._install(hs.intersections, hs.dual_facets, A, b)
@@ -520,11 +519,13 @@ class ExactPolytopeEstimator(_RecursiveSet):
         solved around :attr:`center`; when its optimum is unique (strict
         complementarity) it is the answer. Otherwise stage 2 picks, among the
         points with :math:`r \ge r^* - \text{LP\_TIE\_RTOL}\,|r^*|`, the one
-        closest to ``reference`` in the L1 norm. Both stages are solved by the
-        compiled dense solver of :mod:`setmembership.lp.dense`, whose every
-        answer carries a certificate (primal and dual feasibility, duality gap)
-        and a decided uniqueness; without one, HiGHS solves the same LPs
-        (:attr:`n_centre_fallbacks` counts these calls).
+        closest to ``reference`` in the L1 norm. Both stages are solved in one
+        compiled call by the incremental LP's bounded simplex
+        (:func:`setmembership.lp.centre.tiebroken_centre`, the vertices' padded
+        interval hull as the box), whose every answer carries a certificate
+        (primal and dual feasibility, duality gap) and a decided uniqueness;
+        without one, HiGHS solves the same LPs (:attr:`n_centre_fallbacks`
+        counts these calls).
 
         Parameters
         ----------
@@ -541,7 +542,9 @@ class ExactPolytopeEstimator(_RecursiveSet):
         x0 = self.center
         ref = x0 if reference is None else as_vector(reference, "reference", self._n)
         nr = row_norms(A)
-        small = _small_lp.tiebroken_centre(A / nr[:, None], b / nr, x0, ref)
+        lo, hi = self._hull()
+        pad = 1e-3 * (hi - lo) + 1e-9 * (1.0 + np.maximum(np.abs(lo), np.abs(hi)))
+        small = _centre_lp.tiebroken_centre(A / nr[:, None], b / nr, x0, lo - pad, hi + pad, ref)
         if small is not None:
             return small
         self.n_centre_fallbacks += 1
@@ -557,33 +560,9 @@ class ExactPolytopeEstimator(_RecursiveSet):
         ``[a_i / |a_i|, 1]`` carry positive multipliers (strict complementarity);
         then no tie-break is needed and the second LP is saved.
         """
-        from ..lp.highs import linprog, lp_options
+        from ..lp.highs import unique_chebyshev_lp
 
-        n = self._n
-        x0 = self.center
-        nr = row_norms(A)
-        An = A / nr[:, None]
-        bn = (b - A @ x0) / nr
-        Ac = np.hstack([An, np.ones((An.shape[0], 1))])
-        c = np.zeros(n + 1)
-        c[n] = -1.0
-        opts = dict(lp_options(), presolve=False)
-        try:
-            res = linprog(c, A_ub=Ac, b_ub=bn, bounds=[(None, None)] * (n + 1), method="highs-ds", options=opts)
-        except ValueError:
-            return None
-        if res.status != 0 or res.x is None or getattr(res, "ineqlin", None) is None:
-            return None
-        lam = -np.asarray(res.ineqlin.marginals, dtype=float)
-        top = float(lam.max()) if lam.size else 0.0
-        act = lam > 1e-9 * max(top, 1e-300)
-        if int(act.sum()) < n + 1 or np.linalg.matrix_rank(Ac[act]) < n + 1:
-            return None
-        d = res.x[:n] + 0.0
-        radius = float((bn - An @ d).min())
-        if not radius > 0.0:
-            return None
-        return x0 + d, radius
+        return unique_chebyshev_lp(A, b, self.center)
 
     def contains(self, theta, tol=config.CONTAINS_TOL):
         r"""Whether ``theta`` satisfies every facet, :math:`a^\top x - b \le \text{tol}\max(\|a\|, |b|, |a|^\top|x|)`.
@@ -722,8 +701,6 @@ class ExactPolytopeEstimator(_RecursiveSet):
         """The vertices and facets of ``{A x <= b}`` by qhull around its Chebyshev centre (as :meth:`_repair`)."""
         from scipy.spatial import HalfspaceIntersection, QhullError
 
-        from ..lp.highs import chebyshev_lp
-
         n = self._n
         if n == 1:
             a = A[:, 0]
@@ -741,15 +718,37 @@ class ExactPolytopeEstimator(_RecursiveSet):
         # contains; the Chebyshev LP only when it is too close to a facet for qhull
         x0 = self._V[:int(self._meta[0])].mean(axis=0)
         if not float(((b - A @ x0) / nr).min()) > 1e-6 * scale:
-            res = chebyshev_lp(A / nr[:, None], b / nr)
-            if res.status != "optimal" or not res.value > vk.VERTEX_RTOL * scale:
+            # the box rows [lower, upper] are the last 2n rows of A x <= b (see _k_predict)
+            inner = self._interior_point(A / nr[:, None], b / nr, x0, -b[-n:], b[-2 * n:-n])
+            if inner is None or not inner[1] > vk.VERTEX_RTOL * scale:
                 return kernels.UNRESOLVED
-            x0 = res.x
+            x0 = inner[0]
         try:
             hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), x0)
         except QhullError:
             return kernels.UNRESOLVED
         return self._install(hs.intersections, hs.dual_facets, A, b)
+
+    @staticmethod
+    def _interior_point(An, bn, x0, lo, hi):
+        """A point deep inside ``{An x <= bn}`` (unit rows) for qhull, and its radius; ``None`` if none was found.
+
+        The Chebyshev centre by :func:`setmembership.lp.centre.tiebroken_centre` in the
+        box ``[lo, hi]`` (padded; it must contain the set), the tie-break towards ``x0``
+        when the centre is not unique; HiGHS (``lp.highs.chebyshev_lp``) when that has no
+        certificate (counted in ``lp.centre.counters``).
+        """
+        from ..lp.highs import chebyshev_lp
+
+        pad = 1e-3 * (hi - lo) + 1e-9 * (1.0 + np.maximum(np.abs(lo), np.abs(hi)))
+        if np.isfinite(lo).all() and np.isfinite(hi).all() and (lo <= hi).all():
+            out = _centre_lp.tiebroken_centre(An, bn, x0, lo - pad, hi + pad, x0)
+            if out is not None:
+                return out
+        res = chebyshev_lp(An, bn)
+        if res.status != "optimal":
+            return None
+        return res.x, float(res.value)
 
     def _install(self, pts, dual, A, b):
         """Make the qhull result the state: points ``pts`` on the halfspaces ``dual`` (indices into ``A x <= b``).
