@@ -28,13 +28,15 @@ import time
 import numpy as np
 
 
-def ur5_strips(n_samples):
+def ur5_strips(n_samples, interval=None):
     from setmembership.plants.urdf import URDFArm
     from setmembership.robot import robot_controllers, robot_scenario
     from setmembership.simulate import simulate
 
     arm = URDFArm.from_example("ur5")
-    sc = robot_scenario(arm, t_final=n_samples * 1e-3)
+    t_final = n_samples * 1e-3
+    # no load switch within the horizon by default: the estimator keeps every strip (up to 12k half-spaces)
+    sc = robot_scenario(arm, t_final=t_final, interval=2 * t_final if interval is None else interval)
     ctrl = robot_controllers(arm, sc)["lp"]
     t0 = time.perf_counter()
     res = simulate(sc, ctrl)
@@ -92,7 +94,7 @@ def replay(est, phi, lo, hi):
 def closed_loops(runs):
     """``[(robot, controller, t_final, real-time factor, falsifications, HiGHS fallbacks)]``."""
     from setmembership.plants.urdf import URDFArm
-    from setmembership.robot import _metrics, robot_controllers, robot_scenario
+    from setmembership.robot import _run_metrics, robot_controllers, robot_scenario
     from setmembership.simulate import simulate
 
     out = []
@@ -103,7 +105,7 @@ def closed_loops(runs):
                 sc = robot_scenario(arm, t_final=t)
                 ctrl = robot_controllers(arm, sc)[name]
                 res = simulate(sc, ctrl)
-            m = _metrics(name, res, ctrl, t_final)
+            m = _run_metrics(name, res, ctrl, 0.5, False)
             est = ctrl.estimator
             pe = getattr(est, "polytope_estimator", est)
             out.append((robot, name, t_final, m["real_time_factor"], m["falsifications"], pe.n_lp_fallbacks))
@@ -113,6 +115,8 @@ def closed_loops(runs):
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--samples", type=int, default=1000)
+    ap.add_argument("--interval", type=float, default=None,
+                    help="load switch interval (s) of the replayed loop (default: none within the horizon)")
     ap.add_argument("--highs-resolves", type=int, default=25)
     ap.add_argument("--predict-strips", type=int, default=10000)
     ap.add_argument("--predict-rows", type=int, default=10)
@@ -121,7 +125,7 @@ def main(argv=None):
     from setmembership import config
 
     rows = []
-    arm, est, phi, lo, hi, wall, res = ur5_strips(args.samples)
+    arm, est, phi, lo, hi, wall, res = ur5_strips(args.samples, args.interval)
     print(f"UR5 LP closed loop, {args.samples} samples: {wall:.2f} s wall ({wall / (args.samples * 1e-3):.2f} x real "
           f"time), {res.falsification_times.size} falsifications, {est.n_strips} stored strips, "
           f"{est.n_lp_fallbacks} HiGHS fallbacks")

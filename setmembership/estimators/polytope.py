@@ -471,7 +471,7 @@ class PolytopeEstimator(DriftOption):
         counted in ``n_lp_fallbacks``), and sets ``self._cert`` the same way.
         """
         self._lp_sync(self._m)
-        out = self._lp.support(c, self._outer_lower, self._outer_upper, key)
+        out = self._lp.support(c, self._outer_lower, self._outer_upper, key, point=self._witness)
         if out is not None:
             cert, x, sol = out
             self.n_solves += 1

@@ -155,6 +155,37 @@ def _rowdot(G, i, v, ps):
     return t
 
 
+@numba.njit(cache=True, error_model="numpy", _nrt=False, fastmath={"reassoc", "contract"})
+def _ratio_may_block(G, i, d, z, f, ps, dn, tmax):
+    # False only when stored row i can neither be a candidate of the primal ratio test nor lower its
+    # bound tmax: g'd is not above 1e-11 |g|_1 |d|_inf, or the ratio max(f - g'z, 0) / g'd exceeds
+    # tmax (1 + 1e-12). One reassociated (vectorised) pass forms g'd, g'z, |g|_1 and sum |g_j z_j|,
+    # |g_j d_j|; the screen allows for their rounding (at most 2 ps eps times the absolute sums,
+    # a loose bound of the reassociated sums' error), so every row the exact test keeps passes it.
+    gd = 0.0
+    gz = 0.0
+    gn = 0.0
+    az = 0.0
+    ad = 0.0
+    for j in range(ps):
+        g = G[i, j]
+        gd += g * d[j]
+        gz += g * z[j]
+        gn += abs(g)
+        az += abs(g * z[j])
+        ad += abs(g * d[j])
+    e = 2.3e-16 * 2.0 * (ps + 2)
+    ed = e * ad
+    if not gd + ed > 1e-11 * (gn * (1.0 - e)) * dn:
+        return False
+    if tmax == math.inf:
+        return True
+    sl = f - gz - e * az - e * abs(f)
+    if sl <= 0.0:
+        return True
+    return not sl > tmax * (1.0 + 2e-12) * (gd + ed)
+
+
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _obj(c, z, p):
     t = 0.0
@@ -208,6 +239,51 @@ def _row_violation(G, h, i, z, ps, tol):
         t += g
         a += abs(g)
     return (t - f) / (1.0 + abs(f) + a)
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _violated_rows(G, h, m, z, ps, tol, skip, idx, val):
+    """Stored rows ``i < m`` with ``skip[i] < 0`` whose relative violation at ``z`` exceeds ``tol``.
+
+    The relative violation is :func:`_row_violation`'s, :math:`(g_i^\top z - h_i) /
+    (1 + |h_i| + \sum_j |g_{ij} z_j|)`; the rows go to ``idx``, their violations to
+    ``val``; returns their number. One pass over the rows, single-threaded and
+    without temporaries (a BLAS product over a store of some MB is bound by memory
+    and, threaded on a busy machine, costs several times more).
+    """
+    cnt = 0
+    for i in range(m):
+        if skip[i] >= 0:
+            continue
+        e = _row_violation(G, h, i, z, ps, tol)
+        if e > tol:
+            idx[cnt] = i
+            val[cnt] = e
+            cnt += 1
+    return cnt
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
+def _min_slack(G, h, m, x, n):
+    """:math:`\min_{i < m}(h_i - \sum_{j < n} G_{ij} x_j)` (``inf`` when ``m = 0``), in one pass."""
+    best = math.inf
+    for i in range(m):
+        t = h[i]
+        for j in range(n):
+            t -= G[i, j] * x[j]
+        if t < best:
+            best = t
+    return best
+
+
+@numba.njit(cache=True, error_model="numpy", _nrt=False, fastmath={"reassoc", "contract"})
+def _slacks(G, h, m, x, n, out):
+    """``out[i] = h_i - sum_{j < n} G_ij x_j`` for ``i < m`` (reassociated: a screen, e.g. a working set)."""
+    for i in range(m):
+        t = 0.0
+        for j in range(n):
+            t += G[i, j] * x[j]
+        out[i] = h[i] - t
 
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
@@ -374,7 +450,7 @@ def _primal_ratio(G, h, m, E, hE, lo, up, z, d, inb, p, ps, me, ptol_rel, bland,
             continue
         if code >= 2 * p + me:
             i = code - 2 * p - me
-            if not _rowdot(G, i, d, ps) > 0.0:
+            if not _ratio_may_block(G, i, d, z, f, ps, dn, tmax):
                 continue
             gd = 0.0
             gz = 0.0
@@ -963,6 +1039,8 @@ class IncrementalLP:
             sub = np.union1d(sub, start[start >= off] - off)
         pos = np.full(self.m, -1, dtype=np.int64)
         pos[sub] = np.arange(sub.size)
+        vidx = np.empty(self.m, dtype=np.int64)
+        vval = np.empty(self.m)
         tmp = IncrementalLP(self.ps, max(sub.size * 2, 16))
         tmp.add_rows(G[sub], h[sub])
         basis = None if start is None else np.where(start >= off, pos[np.maximum(start - off, 0)] + off, start)
@@ -972,18 +1050,14 @@ class IncrementalLP:
             self.n_pivots += sol.pivots
             if sol.status != "optimal":
                 break
-            z = sol.z
-            Gz = G @ z[:self.ps]
-            tol = config.LP_PRICE_RTOL
-            new = np.flatnonzero(Gz - h > 0.5 * tol * (1.0 + np.abs(h)))  # screen, then the exact test
-            if new.size:
-                new = new[Gz[new] - h[new] > tol * (1.0 + np.abs(h[new]) + np.abs(G[new]) @ np.abs(z[:self.ps]))]
-                new = new[pos[new] < 0]
-            if not new.size:
+            z = np.ascontiguousarray(sol.z[:self.ps])
+            cnt = _violated_rows(self._G, self._h, self.m, z, self.ps, config.LP_PRICE_RTOL, pos, vidx, vval)
+            if not cnt:
                 break
+            new, rel = vidx[:cnt], vval[:cnt]
             if max_add is not None and new.size > max_add:
-                rel = (Gz[new] - h[new]) / (1.0 + np.abs(h[new]))
                 new = new[np.argpartition(-rel, max_add - 1)[:max_add]]
+            new = new.copy()
             pos[new] = sub.size + np.arange(new.size)
             sub = np.concatenate([sub, new])
             tmp.add_rows(G[new], h[new])

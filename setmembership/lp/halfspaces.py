@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from .dual_simplex import IncrementalLP
+from .dual_simplex import IncrementalLP, _min_slack, _slacks
 
 __all__ = ["HalfspaceLP"]
 
@@ -96,6 +96,17 @@ class HalfspaceLP:
         new.centre = self.centre
         return new
 
+    def slacks(self, x):
+        """:math:`\hat b_i - \hat a_i^\top x` of every stored row (summed in any order: for screens).
+
+        Parameters
+        ----------
+        x : ndarray (n,)
+        """
+        out = np.empty(self.lp.m)
+        _slacks(self.lp._G, self.lp._h, self.lp.m, np.ascontiguousarray(x, dtype=np.float64), self.n, out)
+        return out
+
     def radius_at(self, x):
         """:math:`\\min_i(\\hat b_i - \\hat a_i^\\top x)`, the inscribed radius at ``x`` on the rows.
 
@@ -103,8 +114,8 @@ class HalfspaceLP:
         ----------
         x : ndarray (n,)
         """
-        An, bn = self.rows
-        return float((bn - An @ x).min()) if An.shape[0] else math.inf
+        G, h = self.lp._G, self.lp._h
+        return float(_min_slack(G, h, self.lp.m, np.ascontiguousarray(x, dtype=np.float64), self.n))
 
     def chebyshev(self, L, U):
         """Certified Chebyshev centre: ``(x, r, solution)``, ``r`` evaluated on the rows; ``None`` if not certified.
@@ -132,12 +143,15 @@ class HalfspaceLP:
                            (x.copy(), r, sol))
         return x, r, sol
 
-    def interior_point(self, L, U):
-        """A point of the set (the last Chebyshev centre while no new row cuts it, else a new one), or None.
+    def interior_point(self, L, U, point=None):
+        """A point of the set (the last Chebyshev centre while no new row cuts it, else ``point``, else a new centre), or None.
 
         Parameters
         ----------
         L, U : ndarray (n,)
+        point : ndarray (n,), optional
+            A point known to lie in the set (e.g. the estimator's witness): used
+            instead of solving a new Chebyshev LP.
         """
         if self.centre is not None:
             x, m = self.centre
@@ -147,6 +161,8 @@ class HalfspaceLP:
             if m < self.lp.m and (An[m:] @ x <= bn[m:]).all():
                 self.centre = (x, self.lp.m)
                 return x
+        if point is not None:
+            return point
         out = self.chebyshev(L, U)
         if out is None or out[1] < 0:
             return None
@@ -197,8 +213,7 @@ class HalfspaceLP:
             sol = self.lp.solve(c, lo, up, E=E, hE=hE, mode=1)
         else:
             # the rows the tie-break can reach lie near the centre: start with the closest ones
-            An, bn = self.rows
-            slack = bn - An @ x1
+            slack = self.slacks(x1)
             k = min(slack.size, int(config.LP_TIEBREAK_SIFT_START) * p)
             near = np.argpartition(slack, k - 1)[:k] if k < slack.size else np.arange(slack.size)
             sol = self.lp.solve_sifted(c, lo, up, E, hE, basis, near, max_rounds=int(config.LP_SIFT_MAX_ROUNDS),
@@ -228,8 +243,7 @@ class HalfspaceLP:
         if self.lp.m < config.LP_SIFT_MIN_ROWS:
             sol = self.lp.solve(c, lo, up, E=E, hE=hE, start=start, mode=0)
         else:
-            An, bn = self.rows
-            slack = bn - An @ x1
+            slack = self.slacks(x1)
             k = min(slack.size - 1, int(config.LP_TIEBREAK_SIFT_START) * p)
             near = np.argpartition(slack, k)[:k]
             sol = self.lp.solve_sifted(c, lo, up, E, hE, start, near, mode=0,
@@ -240,24 +254,82 @@ class HalfspaceLP:
         self.lp.store_basis("tiebreak", sol.basis, p, me)
         return sol
 
-    def _support_solve(self, c, lo, up, key, x0):
+    def _near_rows(self, x0, k):
+        """The ``k`` stored rows of least slack at ``x0`` (kept while the rows and ``x0`` stay the same)."""
+        memo = getattr(self, "_near_memo", None)
+        if memo is not None and memo[0] is self.lp and memo[1] == self.lp.version and memo[2] == k \
+                and np.array_equal(memo[3], x0):
+            return memo[4]
+        slack = self.slacks(x0)
+        near = np.argpartition(slack, k)[:k]
+        self._near_memo = (self.lp, self.lp.version, k, np.array(x0, dtype=float), near)
+        return near
+
+    def _nearest_start(self, d, key):
+        r"""The stored key whose support direction is closest to ``d`` (largest cosine), ``key`` when none is closer.
+
+        Support LPs over the same rows in nearby directions have nearby optimal
+        vertices: the primal simplex from the optimum of the closest direction solved
+        so far (``config.LP_SUPPORT_CACHE`` of them are kept) walks fewer edges than
+        from the last optimum of ``key``. The start only changes the pivots, never the
+        (certified) answer.
+        """
+        from .. import config
+
+        cache = getattr(self, "_dirs", None)
+        if cache is None or cache[0] is not self.lp or not cache[1]:
+            return key
+        keys, D = cache[1], cache[2][:len(cache[1])]
+        cos = D @ (d / max(float(np.linalg.norm(d)), 1e-300))
+        own = next((i for i, k in enumerate(keys) if k == key), None)
+        best = int(np.argmax(cos))
+        if own is not None and cos[own] >= cos[best] - float(config.LP_SUPPORT_CACHE_MARGIN):
+            return key
+        return keys[best]
+
+    def _remember_direction(self, d, key):
+        """Record that the basis stored under ``key`` is optimal for direction ``d``."""
+        from .. import config
+
+        K = int(config.LP_SUPPORT_CACHE)
+        if K <= 0:
+            return
+        cache = getattr(self, "_dirs", None)
+        if cache is None or cache[0] is not self.lp:
+            cache = self._dirs = (self.lp, [], np.zeros((K, self.n)), [0])
+        keys, D, nxt = cache[1], cache[2], cache[3]
+        u = d / max(float(np.linalg.norm(d)), 1e-300)
+        if key in keys:
+            D[keys.index(key)] = u
+            return
+        if len(keys) < K:
+            keys.append(key)
+            D[len(keys) - 1] = u
+            return
+        i = nxt[0] % K  # replace the oldest slot (round robin)
+        nxt[0] += 1
+        keys[i] = key
+        D[i] = u
+
+    def _support_solve(self, c, lo, up, key, x0, start_key=None):
         """The support LP, over a working set of rows when there are many (``config.LP_SIFT_*``).
 
-        The start is the basis stored under ``key`` (primal simplex) or else the bounds
-        (dual simplex); the working set is the rows of least slack at ``x0`` (or at the
-        start's vertex) and the rows of the start.
+        The start is the basis stored under ``start_key`` (default ``key``; primal
+        simplex) or else the bounds (dual simplex); the working set is the rows of least
+        slack at ``x0`` (or at the start's vertex) and the rows of the start. The
+        optimal basis is stored under ``key``.
         """
         from .. import config
 
         lp = self.lp
         p = c.shape[0]
+        start = None if start_key is None else lp.stored_basis(start_key, p, 0)
+        if start is None:
+            start = lp.stored_basis(key, p, 0)
         if lp.m < config.LP_SIFT_MIN_ROWS or x0 is None:
-            return lp.solve(c, lo, up, key=key, free_point=None if x0 is None else np.r_[x0, 0.0])
-        start = lp.stored_basis(key, p, 0)
-        An, bn = self.rows
-        slack = bn - An @ x0
-        k = min(slack.size - 1, int(config.LP_SIFT_START) * p)
-        near = np.argpartition(slack, k)[:k]
+            return lp.solve(c, lo, up, key=key, start=start, free_point=None if x0 is None else np.r_[x0, 0.0])
+        k = min(lp.m - 1, int(config.LP_SIFT_START) * p)
+        near = self._near_rows(x0, k)
         hot = getattr(self, "_hot", None)
         if hot is not None and hot[0] is lp:
             near = np.union1d(near, hot[1][hot[1] < lp.m])
@@ -274,7 +346,7 @@ class HalfspaceLP:
             self._hot = (lp, np.union1d(prev, rows)[-int(config.LP_SIFT_HOT) * p:])
         return sol
 
-    def support(self, d, L, U, key=None):
+    def support(self, d, L, U, key=None, point=None):
         r"""Certified ``max d'x``: ``(cert, x, solution)`` or ``None`` (not certified).
 
         ``cert = (base, rho, err)``: for every point of the set in a box
@@ -288,15 +360,25 @@ class HalfspaceLP:
         L, U : ndarray (n,)
         key : hashable, optional
             Warm-start slot (e.g. the hull's coordinate and sign).
+        point : ndarray (n,), optional
+            A point known to lie in the set (see :meth:`interior_point`).
+
+        Notes
+        -----
+        The start is the stored optimum of the closest direction solved before
+        (:meth:`_nearest_start`); the basis found is stored under ``key``.
         """
         n = self.n
+        d = np.asarray(d, dtype=np.float64)
         c = np.r_[d, 0.0]
         lo, up = np.r_[L, 0.0], np.r_[U, 0.0]
-        x0 = self.interior_point(L, U)
+        x0 = self.interior_point(L, U, point)
         key = key if key is not None else "support"
-        sol = self._support_solve(c, lo, up, key, x0)
+        sol = self._support_solve(c, lo, up, key, x0, self._nearest_start(d, key))
         if not sol.certified:
             return None
+        if sol.status == "optimal":
+            self._remember_direction(d, key)
         if sol.status == "infeasible":
             return "infeasible", None, sol
         if sol.status != "optimal":
