@@ -364,11 +364,3 @@ __all__ += ["LP_TIEBREAK_SIFT_START", "LP_TIEBREAK_SIFT_ADD"]
 LP_SIFT_HOT = 8
 
 __all__ += ["LP_SIFT_HOT"]
-#: Support LPs (hull, predictions) start from the stored optimum of the closest direction
-#: among the last ``LP_SUPPORT_CACHE`` solved over the same rows (largest cosine; a
-#: direction's own last optimum unless another is closer by more than
-#: ``LP_SUPPORT_CACHE_MARGIN``). 0 turns it off. Only the pivots change, not the answers.
-LP_SUPPORT_CACHE = 64
-LP_SUPPORT_CACHE_MARGIN = 0.0
-
-__all__ += ["LP_SUPPORT_CACHE", "LP_SUPPORT_CACHE_MARGIN"]

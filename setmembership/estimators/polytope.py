@@ -671,16 +671,21 @@ class PolytopeEstimator(DriftOption):
         self._lp_sync(self._m)
         An = self._lp.rows[0]
         lower, upper = np.empty(n), np.empty(n)
-        results, certs = [], []
-        for j in range(n):
-            e = np.zeros(n)
-            e[j] = 1.0
-            hi, _, r1 = self._support_bound(e, ("hull", j, 1))
-            certs.append(self._cert if np.isfinite(hi) else None)
-            lo, _, r2 = self._support_bound(-e, ("hull", j, -1))
-            certs.append(self._cert if np.isfinite(lo) else None)
-            results += [r for r in (r1, r2) if r is not None]
-            upper[j], lower[j] = hi, -lo
+        results, certs = [], [None] * (2 * n)
+        # the n upper bounds, then the n lower ones: each LP starts from the last optimum,
+        # whose vertex is nearer after a bound of the same sign (fewer pivots than alternating)
+        for s, sign in enumerate((1.0, -1.0)):
+            for j in range(n):
+                e = np.zeros(n)
+                e[j] = sign
+                v, _, r = self._support_bound(e, ("hull", j, int(sign)))
+                certs[2 * j + s] = self._cert if np.isfinite(v) else None
+                if r is not None:
+                    results.append(r)
+                if s == 0:
+                    upper[j] = v
+                else:
+                    lower[j] = -v
         # the bounds found are certified, so they are an outer box too: bound the dual
         # residual term over it instead of over the old box (tighter, no new LP)
         for _ in range(3):

@@ -243,7 +243,7 @@ def _row_violation(G, h, i, z, ps, tol):
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _violated_rows(G, h, m, z, ps, tol, skip, idx, val):
-    """Stored rows ``i < m`` with ``skip[i] < 0`` whose relative violation at ``z`` exceeds ``tol``.
+    r"""Stored rows ``i < m`` with ``skip[i] < 0`` whose relative violation at ``z`` exceeds ``tol``.
 
     The relative violation is :func:`_row_violation`'s, :math:`(g_i^\top z - h_i) /
     (1 + |h_i| + \sum_j |g_{ij} z_j|)`; the rows go to ``idx``, their violations to
@@ -265,7 +265,7 @@ def _violated_rows(G, h, m, z, ps, tol, skip, idx, val):
 
 @numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _min_slack(G, h, m, x, n):
-    """:math:`\min_{i < m}(h_i - \sum_{j < n} G_{ij} x_j)` (``inf`` when ``m = 0``), in one pass."""
+    r""":math:`\min_{i < m}(h_i - \sum_{j < n} G_{ij} x_j)` (``inf`` when ``m = 0``), in one pass."""
     best = math.inf
     for i in range(m):
         t = h[i]

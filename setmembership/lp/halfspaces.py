@@ -265,67 +265,21 @@ class HalfspaceLP:
         self._near_memo = (self.lp, self.lp.version, k, np.array(x0, dtype=float), near)
         return near
 
-    def _nearest_start(self, d, key):
-        r"""The stored key whose support direction is closest to ``d`` (largest cosine), ``key`` when none is closer.
-
-        Support LPs over the same rows in nearby directions have nearby optimal
-        vertices: the primal simplex from the optimum of the closest direction solved
-        so far (``config.LP_SUPPORT_CACHE`` of them are kept) walks fewer edges than
-        from the last optimum of ``key``. The start only changes the pivots, never the
-        (certified) answer.
-        """
-        from .. import config
-
-        cache = getattr(self, "_dirs", None)
-        if cache is None or cache[0] is not self.lp or not cache[1]:
-            return key
-        keys, D = cache[1], cache[2][:len(cache[1])]
-        cos = D @ (d / max(float(np.linalg.norm(d)), 1e-300))
-        own = next((i for i, k in enumerate(keys) if k == key), None)
-        best = int(np.argmax(cos))
-        if own is not None and cos[own] >= cos[best] - float(config.LP_SUPPORT_CACHE_MARGIN):
-            return key
-        return keys[best]
-
-    def _remember_direction(self, d, key):
-        """Record that the basis stored under ``key`` is optimal for direction ``d``."""
-        from .. import config
-
-        K = int(config.LP_SUPPORT_CACHE)
-        if K <= 0:
-            return
-        cache = getattr(self, "_dirs", None)
-        if cache is None or cache[0] is not self.lp:
-            cache = self._dirs = (self.lp, [], np.zeros((K, self.n)), [0])
-        keys, D, nxt = cache[1], cache[2], cache[3]
-        u = d / max(float(np.linalg.norm(d)), 1e-300)
-        if key in keys:
-            D[keys.index(key)] = u
-            return
-        if len(keys) < K:
-            keys.append(key)
-            D[len(keys) - 1] = u
-            return
-        i = nxt[0] % K  # replace the oldest slot (round robin)
-        nxt[0] += 1
-        keys[i] = key
-        D[i] = u
-
     def _support_solve(self, c, lo, up, key, x0, start_key=None):
         """The support LP, over a working set of rows when there are many (``config.LP_SIFT_*``).
 
-        The start is the basis stored under ``start_key`` (default ``key``; primal
-        simplex) or else the bounds (dual simplex); the working set is the rows of least
-        slack at ``x0`` (or at the start's vertex) and the rows of the start. The
-        optimal basis is stored under ``key``.
+        The start is the basis stored under ``key``, else under ``start_key`` (primal
+        simplex), else the point ``x0`` (primal simplex from a point) or the bounds (dual
+        simplex); the working set is the rows of least slack at ``x0`` and the rows of
+        the start. The optimal basis is stored under ``key``.
         """
         from .. import config
 
         lp = self.lp
         p = c.shape[0]
-        start = None if start_key is None else lp.stored_basis(start_key, p, 0)
-        if start is None:
-            start = lp.stored_basis(key, p, 0)
+        start = lp.stored_basis(key, p, 0)
+        if start is None and start_key is not None:
+            start = lp.stored_basis(start_key, p, 0)
         if lp.m < config.LP_SIFT_MIN_ROWS or x0 is None:
             return lp.solve(c, lo, up, key=key, start=start, free_point=None if x0 is None else np.r_[x0, 0.0])
         k = min(lp.m - 1, int(config.LP_SIFT_START) * p)
@@ -334,7 +288,8 @@ class HalfspaceLP:
         if hot is not None and hot[0] is lp:
             near = np.union1d(near, hot[1][hot[1] < lp.m])
         E0 = np.zeros((0, p))
-        sol = lp.solve_sifted(c, lo, up, E0, np.zeros(0), start, near, mode=0 if start is None else 2,
+        sol = lp.solve_sifted(c, lo, up, E0, np.zeros(0), start, near, mode=1 if start is None else 2,
+                              free_point=np.r_[x0, 0.0] if start is None else None,
                               max_rounds=int(config.LP_SIFT_MAX_ROUNDS), key=key,
                               max_add=int(config.LP_SIFT_ADD) * p)
         if not sol.certified:
@@ -365,8 +320,9 @@ class HalfspaceLP:
 
         Notes
         -----
-        The start is the stored optimum of the closest direction solved before
-        (:meth:`_nearest_start`); the basis found is stored under ``key``.
+        The start is the optimum last found under ``key`` or, for a new ``key``, the
+        last support optimum over these rows (primal simplex from there); the basis
+        found is stored under ``key``.
         """
         n = self.n
         d = np.asarray(d, dtype=np.float64)
@@ -374,11 +330,11 @@ class HalfspaceLP:
         lo, up = np.r_[L, 0.0], np.r_[U, 0.0]
         x0 = self.interior_point(L, U, point)
         key = key if key is not None else "support"
-        sol = self._support_solve(c, lo, up, key, x0, self._nearest_start(d, key))
+        sol = self._support_solve(c, lo, up, key, x0, "support-last")
         if not sol.certified:
             return None
         if sol.status == "optimal":
-            self._remember_direction(d, key)
+            self.lp.store_basis("support-last", sol.basis, n + 1, 0)
         if sol.status == "infeasible":
             return "infeasible", None, sol
         if sol.status != "optimal":
