@@ -97,7 +97,7 @@ class HalfspaceLP:
         return new
 
     def slacks(self, x):
-        """:math:`\hat b_i - \hat a_i^\top x` of every stored row (summed in any order: for screens).
+        r""":math:`\hat b_i - \hat a_i^\top x` of every stored row (summed in any order: for screens).
 
         Parameters
         ----------
