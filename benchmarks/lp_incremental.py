@@ -150,9 +150,12 @@ def main(argv=None):
     rows.append(("re-solve, cold HiGHS (subset)", np.median(t_highs) * 1e3, np.percentile(t_highs, 99) * 1e3,
                  f"{np.median(t_highs) / np.median(ours):.0f}x (target >= 100x)"))
     if big.any():
-        rows.append(("  above 6000 rows: ours / HiGHS", np.median(ours[pick][big]) * 1e3,
-                     np.median(t_highs[big]) * 1e3,
-                     f"{np.median(t_highs[big]) / np.median(ours[pick][big]):.0f}x"))
+        allbig = sizes > 6000
+        rows.append((f"  above 6000 rows, ours ({int(allbig.sum())} re-solves)", np.median(ours[allbig]) * 1e3,
+                     np.percentile(ours[allbig], 99) * 1e3, ""))
+        rows.append((f"  above 6000 rows, cold HiGHS ({int(big.sum())} of the subset)", np.median(t_highs[big]) * 1e3,
+                     np.percentile(t_highs[big], 99) * 1e3,
+                     f"{np.median(t_highs[big]) / np.median(ours[pick][big]):.0f}x (same re-solves)"))
     print(f"radius |ours - HiGHS| / HiGHS: max {max(rel):.2e} (certificate tolerance "
           f"{config.LP_PRIMAL_RTOL:g} relative)")
     # exact hull after the replay, through the estimator

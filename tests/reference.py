@@ -416,3 +416,31 @@ def ref_exact_vertices(A, b, lower, upper):
                 ninc.append(Z | {f})
         verts, inc = nv, ninc
     return verts
+
+
+def ref_primal_ratio_rows(G, h, z, d, ptol_rel, bland=False):
+    """Naive Harris two-pass ratio test over stored rows only (the oracle of ``dual_simplex._primal_ratio``).
+
+    Rows with ``g'd > 1e-11 |g|_1 |d|_inf`` take part; pass 1: the relaxed bound
+    ``tmax = min (max(h - g'z, 0) + ptol (1 + |h| + sum |g z|)) / g'd``; pass 2: among the
+    rows with ratio ``<= tmax``, the largest ``g'd``. Returns ``(row or -1, ratio)``.
+    """
+    import numpy as _np
+
+    dn = float(_np.abs(d).max())
+    gd = _np.array([sum(float(g[j] * d[j]) for j in range(len(d))) for g in G])
+    gz = _np.array([sum(float(g[j] * z[j]) for j in range(len(z))) for g in G])
+    gn = _np.abs(G).sum(axis=1)
+    az = _np.abs(G * z).sum(axis=1)
+    ok = gd > 1e-11 * gn * dn
+    if not ok.any():
+        return -1, 0.0
+    sl = _np.maximum(h - gz, 0.0)
+    r = _np.where(ok, sl / _np.where(ok, gd, 1.0), _np.inf)
+    rr = r if bland else _np.where(ok, (sl + ptol_rel * (1.0 + _np.abs(h) + az)) / _np.where(ok, gd, 1.0), _np.inf)
+    tmax = rr.min()
+    cand = _np.flatnonzero(ok & (r <= tmax))
+    if bland:
+        return int(cand[_np.argmin(r[cand])]), float(r[cand].min())
+    best = int(cand[_np.argmax(gd[cand])])
+    return best, float(r[best])

@@ -257,3 +257,121 @@ def test_ur5_loop_decides_like_highs(monkeypatch, name):
     assert est_h.n_lp_fallbacks > est_inc.n_lp_fallbacks
     np.testing.assert_array_equal(res_inc.falsification_times, res_h.falsification_times)
     np.testing.assert_allclose(res_inc.theta, res_h.theta, rtol=1e-6, atol=1e-6)
+
+
+# ------------------------------------------------------------------ the row-scan kernels
+def _ratio_case(rng, m, n, kind):
+    G = rng.normal(size=(m, n))
+    z = rng.normal(size=n)
+    d = rng.normal(size=n)
+    if kind == "degenerate":      # many rows through z: zero slack, ties of the ratio test
+        h = G @ z
+        h[::3] += rng.uniform(0, 1, size=h[::3].shape)
+    elif kind == "parallel":      # nearly parallel rows, tiny g'd for some
+        G = np.repeat(G[:5], m // 5, axis=0) + 1e-9 * rng.normal(size=(5 * (m // 5), n))
+        G[::7] -= np.outer(G[::7] @ d / (d @ d), d)   # g'd ~ 0 up to rounding
+        h = G @ z + rng.uniform(0, 1e-3, size=G.shape[0])
+    else:
+        h = G @ z + rng.uniform(0, 2, size=m)
+    return G, h, z, d
+
+
+@pytest.mark.parametrize("kind", ["random", "degenerate", "parallel"])
+def test_primal_ratio_screen_keeps_every_row_the_exact_test_keeps(kind):
+    """_ratio_may_block is False only for rows that are no candidate and cannot lower the bound; the whole
+    ratio test equals the naive two-pass oracle (tests/reference.py)."""
+    from setmembership.lp.dual_simplex import _primal_ratio, _ratio_may_block
+    from tests.reference import ref_primal_ratio_rows
+
+    rng = np.random.default_rng(11)
+    for _ in range(30):
+        G, h, z, d = _ratio_case(rng, 60, int(rng.integers(2, 40)), kind)
+        m, n = G.shape
+        dn = np.abs(d).max()
+        gd, gn = G @ d, np.abs(G).sum(axis=1)
+        r = np.maximum(h - G @ z, 0.0) / np.where(gd > 0, gd, 1.0)
+        for T in np.r_[np.inf, np.quantile(r[gd > 0], [0.0, 0.1, 0.5]) if (gd > 0).any() else []]:
+            for i in range(m):
+                if gd[i] > 1e-11 * gn[i] * dn * (1 + 1e-9) and r[i] <= T * (1 + 1e-12) * (1 - 1e-9):
+                    assert _ratio_may_block(G, i, d, z, h[i], n, dn, T)
+        for bland in (False, True):
+            p = n
+            E, hE = np.zeros((0, p)), np.zeros(0)
+            inb = np.zeros(2 * p + m, dtype=np.uint8)
+            inb[:2 * p] = 1                         # bounds in the basis: only the stored rows compete
+            rs = np.zeros(3 * (2 * p + m))
+            q, t = _primal_ratio(np.ascontiguousarray(G), h, m, E, hE, np.full(p, -np.inf), np.full(p, np.inf), z, d,
+                                 inb, p, p, 0, 1e-11, bland, rs)
+            rq, rt = ref_primal_ratio_rows(G, h, z, d, 1e-11, bland)
+            assert (q - 2 * p if q >= 0 else -1) == rq
+            assert t == pytest.approx(rt, rel=1e-9, abs=1e-300)
+
+
+def test_row_scan_kernels_match_numpy():
+    from setmembership.lp.dual_simplex import _min_slack, _slacks, _violated_rows
+
+    rng = np.random.default_rng(12)
+    for m, n in [(0, 3), (1, 1), (57, 9), (400, 37)]:
+        G = rng.normal(size=(m + 5, n + 1))             # a store with spare capacity and an extra column
+        h = rng.normal(size=m + 5)
+        x = rng.normal(size=n)
+        s = h[:m] - G[:m, :n] @ x
+        assert _min_slack(G, h, m, x, n) == (pytest.approx(s.min(), abs=1e-12) if m else np.inf)
+        out = np.empty(m)
+        _slacks(G, h, m, x, n, out)
+        np.testing.assert_allclose(out, s, atol=1e-12)
+        z = rng.normal(size=n + 1)
+        skip = np.full(m, -1, dtype=np.int64)
+        skip[::4] = 0                                   # rows already in the working set
+        idx, val = np.empty(m, dtype=np.int64), np.empty(m)
+        tol = 1e-11
+        k = _violated_rows(G, h, m, z, n + 1, tol, skip, idx, val)
+        rel = (G[:m] @ z - h[:m]) / (1 + np.abs(h[:m]) + np.abs(G[:m] * z).sum(axis=1))
+        want = np.flatnonzero((rel > tol) & (skip < 0))
+        np.testing.assert_array_equal(idx[:k], want)
+        np.testing.assert_allclose(val[:k], rel[want], rtol=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["random", "thin", "degenerate"])
+def test_sifted_support_lps_with_witness_match_highs(monkeypatch, kind):
+    """Above LP_SIFT_MIN_ROWS rows (the working-set path): interval_hull (upper bounds, then lower ones, each
+    from the last optimum) and predict_interval with the estimator's witness as the working set's point bound
+    the set like HiGHS on every row, with no fallback; a second hull is warm (few pivots, degenerate optima)."""
+    rng = np.random.default_rng({"random": 21, "thin": 22, "degenerate": 23}[kind])
+    n = 7
+    theta, Phi, y = strips(rng, n, 700, noise={"random": 1.0, "thin": 0.5, "degenerate": 0.5}[kind])
+    bound = 1.0 if kind == "random" else 0.5
+    if kind == "thin":                                     # nearly collinear regressors: a long, thin set
+        Phi = Phi[:, :1] * np.ones(n) + 1e-3 * Phi
+        y = Phi @ theta + rng.uniform(-bound, bound, size=y.size)
+    if kind == "degenerate":                               # duplicated strips and strips touching theta
+        Phi = np.vstack([Phi, Phi[:200]])
+        y = np.r_[y, Phi[:200] @ theta + bound]
+    est = PolytopeEstimator(Box(-20 * np.ones(n), 20 * np.ones(n)), on_inconsistent="status")
+    assert est.offer_witness(theta)
+    est.update_batch(Phi, y, bound)
+    P = rng.normal(size=(6, n))
+    plo, phi_ = est.predict_interval(P)
+    p0 = est._lp.lp.n_pivots
+    lo, hi = est.interval_hull()
+    p1 = est._lp.lp.n_pivots
+    assert est._lp.m > config.LP_SIFT_MIN_ROWS
+    assert est.n_lp_fallbacks == 0
+    lo_b, hi_b = est.interval_hull()
+    assert est._lp.lp.n_pivots - p1 <= 0.1 * (p1 - p0)       # warm: each LP from its own optimum
+    np.testing.assert_allclose(lo, lo_b, atol=1e-9)  # the same LPs, dual bounds over the tighter box
+    np.testing.assert_allclose(hi, hi_b, atol=1e-9)
+    ref = est.copy()
+    ref._lp.clear()
+    with monkeypatch.context() as mp:
+        mp.setattr(config, "LP_PRIMAL_RTOL", -1.0)            # nothing certified: all by HiGHS
+        lo2, hi2 = ref.interval_hull()
+        plo2, phi2 = ref.predict_interval(P)
+    assert ref.n_lp_fallbacks >= 2 * n + 12
+    scale = 1e-7 * (1 + np.abs(hi2 - lo2).max())
+    np.testing.assert_allclose(lo, lo2, atol=scale)
+    np.testing.assert_allclose(hi, hi2, atol=scale)
+    np.testing.assert_allclose(plo, plo2, atol=1e-7 * (1 + np.abs(plo2).max()))
+    np.testing.assert_allclose(phi_, phi2, atol=1e-7 * (1 + np.abs(phi2).max()))
+    assert (lo <= theta).all() and (theta <= hi).all()
+    assert (plo <= P @ theta + 1e-9).all() and (P @ theta <= phi_ + 1e-9).all()
