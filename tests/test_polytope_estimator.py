@@ -774,3 +774,34 @@ def test_predict_moves_every_row_by_its_support_clipped_to_the_grown_box_and_kee
     lo2, up2 = est.interval_hull()
     assert (lo2 <= lower - delta + 1e-9).all() and (up2 >= upper + delta - 1e-9).all()
     assert (lo2 >= lower - delta - 1e-9).all() and (up2 <= upper + delta + 1e-9).all()
+
+
+def test_direction_chain_is_a_permutation_of_nearby_directions():
+    from setmembership.estimators.polytope import _direction_chain
+
+    rng = np.random.default_rng(3)
+    for k in (0, 1, 2, 5, 300, 600):
+        R = rng.normal(size=(k, 4))
+        if k > 3:
+            R[3] = 0.0
+        o = _direction_chain(R, block=256)
+        np.testing.assert_array_equal(np.sort(o), np.arange(k))
+    # two groups of nearly equal directions: the chain visits each group in one run
+    base = rng.normal(size=(2, 6))
+    R = np.vstack([base[i % 2] + 1e-3 * rng.normal(size=6) for i in range(20)])
+    o = _direction_chain(R)
+    assert np.count_nonzero(np.diff(o % 2)) == 1
+
+
+def test_predict_interval_returns_rows_in_the_order_given():
+    rng = np.random.default_rng(4)
+    n = 5
+    theta = rng.normal(size=n)
+    Phi = rng.normal(size=(80, n))
+    est = PolytopeEstimator(Box(-10 * np.ones(n), 10 * np.ones(n)), on_inconsistent="status")
+    est.update_batch(Phi, Phi @ theta + rng.uniform(-0.5, 0.5, 80), 0.5)
+    P = rng.normal(size=(9, n))
+    lo, hi = est.predict_interval(P)
+    for i in range(9):
+        li, hi_i = est.predict_interval(P[i])
+        assert abs(li - lo[i]) <= 1e-9 * (1 + abs(li)) and abs(hi_i - hi[i]) <= 1e-9 * (1 + abs(hi_i))

@@ -62,6 +62,28 @@ def _box_max_up(A, L, U):
     return t + config.ROUNDING_GUARD * (n + 2) * _U * (np.abs(A) @ np.maximum(np.abs(L), np.abs(U)))
 
 
+def _direction_chain(rows, block=256):
+    """An order of ``rows`` in which each row's direction is the closest (largest cosine) to the last one's.
+
+    Greedy, from the first row, within blocks of ``block`` rows (O(block^2 n) per block).
+    Zero rows keep their place in the chain's search (cosine 0).
+    """
+    k = rows.shape[0]
+    if k <= 2:
+        return np.arange(k)
+    nrm = np.linalg.norm(rows, axis=1)
+    U = rows / np.where(nrm > 0, nrm, 1.0)[:, None]
+    order = []
+    for b0 in range(0, k, block):
+        left = list(range(b0, min(k, b0 + block)))
+        cur = left.pop(0) if not order else left.pop(int(np.argmax(U[left] @ U[order[-1]])))
+        order.append(cur)
+        while left:
+            cur = left.pop(int(np.argmax(U[left] @ U[cur])))
+            order.append(cur)
+    return np.array(order, dtype=np.int64)
+
+
 def _prior_description(prior):
     """``(A, b, box_lower, box_upper)`` of a prior set; the box is ``None`` for a polytope."""
     if hasattr(prior, "lower") and hasattr(prior, "upper"):
@@ -1025,8 +1047,14 @@ class PolytopeEstimator(DriftOption):
         """
         Phi = as_regressors(phi, self._n)
         rows = np.atleast_2d(Phi)
-        upper = np.array([self._support_bound(r, "predict+")[0] for r in rows], dtype=float)
-        lower = -np.array([self._support_bound(-r, "predict-")[0] for r in rows], dtype=float)
+        # each LP starts from the optimum of the row solved before it: solve the rows in an
+        # order of nearby directions (fewer pivots), return them in the order given
+        order = _direction_chain(rows)
+        upper, lower = np.empty(rows.shape[0]), np.empty(rows.shape[0])
+        for i in order:
+            upper[i] = self._support_bound(rows[i], "predict+")[0]
+        for i in order:
+            lower[i] = -self._support_bound(-rows[i], "predict-")[0]
         if not (lower <= upper).all():  # the set is empty (certified): no output is possible
             lower, upper = np.full_like(lower, np.inf), np.full_like(upper, -np.inf)
         if Phi.ndim == 1:
