@@ -144,7 +144,7 @@ class HalfspaceLP:
         return x, r, sol
 
     def interior_point(self, L, U, point=None):
-        """A point of the set, or None: the last Chebyshev centre while no new row cuts it, else ``point``, else a new one.
+        """A point of the set or None: the last Chebyshev centre while no new row cuts it, else ``point`` or a new one.
 
         Parameters
         ----------
