@@ -1,11 +1,13 @@
 """The incremental LP (setmembership.lp) against cold HiGHS solves on the same rows, in one run.
 
-    python benchmarks/lp_incremental.py [--samples 1000] [--highs-resolves 25]
+    python benchmarks/lp_incremental.py [--samples 1000] [--highs-resolves 25] [--highs-big 10]
 
 1. UR5 replay (36 parameters): the strips of the LP controller's closed loop (the
-   library's UR5 from its URDF, ``robot_scenario``), added sample by sample; at each
-   falsification of the current Chebyshev centre the centre is solved again, warm,
-   and (on an evenly spaced subset of the re-solves) cold by HiGHS over the same rows.
+   library's UR5 from its URDF, ``robot_scenario``, by default without a load switch
+   within the 1 s, so that the estimator keeps all 6000 strips, 12 072 half-spaces),
+   added sample by sample; at each falsification of the current Chebyshev centre the
+   centre is solved again, warm, and (on an evenly spaced subset of the re-solves, and
+   of those above 6000 rows) cold by HiGHS over the same rows.
    Per re-solve median and 99th percentile, and the radius difference, relative,
    next to the certificate's tolerance.
 2. The exact interval hull (72 LPs) after the replay: PolytopeEstimator.interval_hull
@@ -118,6 +120,7 @@ def main(argv=None):
     ap.add_argument("--interval", type=float, default=None,
                     help="load switch interval (s) of the replayed loop (default: none within the horizon)")
     ap.add_argument("--highs-resolves", type=int, default=25)
+    ap.add_argument("--highs-big", type=int, default=10, help="cold HiGHS solves among the re-solves above 6000 rows")
     ap.add_argument("--predict-strips", type=int, default=10000)
     ap.add_argument("--predict-rows", type=int, default=10)
     ap.add_argument("--no-closed-loop", action="store_true", help="skip the closed-loop real-time factors")
@@ -134,7 +137,11 @@ def main(argv=None):
     H, ours, sizes, radii = replay(est, phi, lo, hi)
     print(f"replay: {ours.size} re-solves, rows {sizes.min()}..{sizes.max()}")
     # cold HiGHS on an evenly spaced subset of the re-solves (rebuild the rows of that moment)
-    pick = np.unique(np.linspace(0, ours.size - 1, min(args.highs_resolves, ours.size)).astype(int))
+    pick = np.linspace(0, ours.size - 1, min(args.highs_resolves, ours.size)).astype(int)
+    bigs = np.flatnonzero(sizes > 6000)  # and some of the re-solves above 6000 rows, evenly spaced
+    if bigs.size:
+        pick = np.r_[pick, bigs[np.linspace(0, bigs.size - 1, min(args.highs_big, bigs.size)).astype(int)]]
+    pick = np.unique(pick)
     An_all, bn_all = H.rows
     t_highs, rel = [], []
     for i in pick:
