@@ -54,6 +54,18 @@ def main():
         print(f"  {k:24s} {v:8.3f} s")
     print(f"exact interval: {s['prediction_wall_s']['polytope'] / max(1, s['prediction_rows']['polytope']):.2f} s per row "
           f"({s['prediction_rows']['polytope']} rows)")
+    pe = res.estimators.get("polytope")
+    if pe is not None and res.predictions["polytope"].rows.size:
+        # the same rows again from the same state (a copy whose LP rows are rebuilt): wall and CPU
+        # time, the CPU time being what a machine shared with other work does not inflate
+        twin = pe.copy()
+        twin._lp.clear()
+        rows = res.predictions["polytope"].rows
+        t0, c0 = time.perf_counter(), time.process_time()
+        twin.predict_interval(res.test.Phi[rows])
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        print(f"exact interval again: {wall / rows.size * 1e3:.0f} ms wall, {cpu / rows.size * 1e3:.0f} ms CPU per row, "
+              f"{twin._lp.lp.n_pivots / (2 * rows.size):.0f} pivots per LP, {twin.n_lp_fallbacks} HiGHS fallbacks")
     for k, v in s["fit"].items():
         print(f"  {k:14s} {v['us_per_strip']:8.1f} us per strip")
     print(render_widths(res))
