@@ -759,7 +759,7 @@ def _row_scales(scale, m, n_dof):
 
 def _solve_lp(c, A_ub, b_ub, bounds):
     """The LP of :func:`smallest_bound`: HiGHS through the library's scipy wrapper (one place to reroute it)."""
-    from ._scipy import linprog, lp_options
+    from .lp.highs import linprog, lp_options
 
     return linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=bounds, method="highs", options=lp_options())
 
