@@ -1,11 +1,13 @@
 """The incremental LP (setmembership.lp) against cold HiGHS solves on the same rows, in one run.
 
-    python benchmarks/lp_incremental.py [--samples 1000] [--highs-resolves 25]
+    python benchmarks/lp_incremental.py [--samples 1000] [--highs-resolves 25] [--highs-big 10]
 
 1. UR5 replay (36 parameters): the strips of the LP controller's closed loop (the
-   library's UR5 from its URDF, ``robot_scenario``), added sample by sample; at each
-   falsification of the current Chebyshev centre the centre is solved again, warm,
-   and (on an evenly spaced subset of the re-solves) cold by HiGHS over the same rows.
+   library's UR5 from its URDF, ``robot_scenario``, by default without a load switch
+   within the 1 s, so that the estimator keeps all 6000 strips, 12 072 half-spaces),
+   added sample by sample; at each falsification of the current Chebyshev centre the
+   centre is solved again, warm, and (on an evenly spaced subset of the re-solves, and
+   of those above 6000 rows) cold by HiGHS over the same rows.
    Per re-solve median and 99th percentile, and the radius difference, relative,
    next to the certificate's tolerance.
 2. The exact interval hull (72 LPs) after the replay: PolytopeEstimator.interval_hull
@@ -28,13 +30,15 @@ import time
 import numpy as np
 
 
-def ur5_strips(n_samples):
+def ur5_strips(n_samples, interval=None):
     from setmembership.plants.urdf import URDFArm
     from setmembership.experiments.robot import robot_controllers, robot_scenario
     from setmembership.simulate import simulate
 
     arm = URDFArm.from_example("ur5")
-    sc = robot_scenario(arm, t_final=n_samples * 1e-3)
+    t_final = n_samples * 1e-3
+    # no load switch within the horizon by default: the estimator keeps every strip (up to 12k half-spaces)
+    sc = robot_scenario(arm, t_final=t_final, interval=2 * t_final if interval is None else interval)
     ctrl = robot_controllers(arm, sc)["lp"]
     t0 = time.perf_counter()
     res = simulate(sc, ctrl)
@@ -92,7 +96,7 @@ def replay(est, phi, lo, hi):
 def closed_loops(runs):
     """``[(robot, controller, t_final, real-time factor, falsifications, HiGHS fallbacks)]``."""
     from setmembership.plants.urdf import URDFArm
-    from setmembership.experiments.robot import _metrics, robot_controllers, robot_scenario
+    from setmembership.experiments.robot import _run_metrics, robot_controllers, robot_scenario
     from setmembership.simulate import simulate
 
     out = []
@@ -103,7 +107,7 @@ def closed_loops(runs):
                 sc = robot_scenario(arm, t_final=t)
                 ctrl = robot_controllers(arm, sc)[name]
                 res = simulate(sc, ctrl)
-            m = _metrics(name, res, ctrl, t_final)
+            m = _run_metrics(name, res, ctrl, 0.5, False)
             est = ctrl.estimator
             pe = getattr(est, "polytope_estimator", est)
             out.append((robot, name, t_final, m["real_time_factor"], m["falsifications"], pe.n_lp_fallbacks))
@@ -113,7 +117,10 @@ def closed_loops(runs):
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--samples", type=int, default=1000)
+    ap.add_argument("--interval", type=float, default=None,
+                    help="load switch interval (s) of the replayed loop (default: none within the horizon)")
     ap.add_argument("--highs-resolves", type=int, default=25)
+    ap.add_argument("--highs-big", type=int, default=10, help="cold HiGHS solves among the re-solves above 6000 rows")
     ap.add_argument("--predict-strips", type=int, default=10000)
     ap.add_argument("--predict-rows", type=int, default=10)
     ap.add_argument("--no-closed-loop", action="store_true", help="skip the closed-loop real-time factors")
@@ -121,7 +128,7 @@ def main(argv=None):
     from setmembership import config
 
     rows = []
-    arm, est, phi, lo, hi, wall, res = ur5_strips(args.samples)
+    arm, est, phi, lo, hi, wall, res = ur5_strips(args.samples, args.interval)
     print(f"UR5 LP closed loop, {args.samples} samples: {wall:.2f} s wall ({wall / (args.samples * 1e-3):.2f} x real "
           f"time), {res.falsification_times.size} falsifications, {est.n_strips} stored strips, "
           f"{est.n_lp_fallbacks} HiGHS fallbacks")
@@ -130,7 +137,11 @@ def main(argv=None):
     H, ours, sizes, radii = replay(est, phi, lo, hi)
     print(f"replay: {ours.size} re-solves, rows {sizes.min()}..{sizes.max()}")
     # cold HiGHS on an evenly spaced subset of the re-solves (rebuild the rows of that moment)
-    pick = np.unique(np.linspace(0, ours.size - 1, min(args.highs_resolves, ours.size)).astype(int))
+    pick = np.linspace(0, ours.size - 1, min(args.highs_resolves, ours.size)).astype(int)
+    bigs = np.flatnonzero(sizes > 6000)  # and some of the re-solves above 6000 rows, evenly spaced
+    if bigs.size:
+        pick = np.r_[pick, bigs[np.linspace(0, bigs.size - 1, min(args.highs_big, bigs.size)).astype(int)]]
+    pick = np.unique(pick)
     An_all, bn_all = H.rows
     t_highs, rel = [], []
     for i in pick:
@@ -146,9 +157,12 @@ def main(argv=None):
     rows.append(("re-solve, cold HiGHS (subset)", np.median(t_highs) * 1e3, np.percentile(t_highs, 99) * 1e3,
                  f"{np.median(t_highs) / np.median(ours):.0f}x (target >= 100x)"))
     if big.any():
-        rows.append(("  above 6000 rows: ours / HiGHS", np.median(ours[pick][big]) * 1e3,
-                     np.median(t_highs[big]) * 1e3,
-                     f"{np.median(t_highs[big]) / np.median(ours[pick][big]):.0f}x"))
+        allbig = sizes > 6000
+        rows.append((f"  above 6000 rows, ours ({int(allbig.sum())} re-solves)", np.median(ours[allbig]) * 1e3,
+                     np.percentile(ours[allbig], 99) * 1e3, ""))
+        rows.append((f"  above 6000 rows, cold HiGHS ({int(big.sum())} of the subset)", np.median(t_highs[big]) * 1e3,
+                     np.percentile(t_highs[big], 99) * 1e3,
+                     f"{np.median(t_highs[big]) / np.median(ours[pick][big]):.0f}x (same re-solves)"))
     print(f"radius |ours - HiGHS| / HiGHS: max {max(rel):.2e} (certificate tolerance "
           f"{config.LP_PRIMAL_RTOL:g} relative)")
     # exact hull after the replay, through the estimator
