@@ -11,7 +11,8 @@ for use inside users' own jitted loops; tolerances are in :mod:`setmembership.co
 
 from . import config, kernels
 from .estimators import (METHODS, EllipsoidEstimator, Estimator, ExactPolytopeEstimator, KalmanEstimator,
-                         ParallelotopeEstimator, PolytopeEstimator, ValidatedEstimator, prior_ball)
+                         ParallelotopeEstimator, PolytopeEstimator, PooledParallelotopeEstimator, ValidatedEstimator,
+                         prior_ball)
 from .sets import Box, Ellipsoid, Polytope
 from .status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
 
@@ -24,6 +25,7 @@ __all__ = [
     "EllipsoidEstimator",
     "PolytopeEstimator",
     "ParallelotopeEstimator",
+    "PooledParallelotopeEstimator",
     "ExactPolytopeEstimator",
     "ValidatedEstimator",
     "METHODS",

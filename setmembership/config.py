@@ -364,3 +364,9 @@ __all__ += ["LP_TIEBREAK_SIFT_START", "LP_TIEBREAK_SIFT_ADD"]
 LP_SIFT_HOT = 8
 
 __all__ += ["LP_SIFT_HOT"]
+
+#: Strips kept by :class:`~setmembership.PooledParallelotopeEstimator`, per parameter
+#: (``keep = POOL_KEEP_FACTOR * n`` unless given): the deepest cuts of the parallelotope.
+POOL_KEEP_FACTOR = 3
+
+__all__ += ["POOL_KEEP_FACTOR"]

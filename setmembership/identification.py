@@ -81,8 +81,12 @@ __all__ = [
 
 #: Estimators :func:`fit_estimators` knows, in report order. ``"polytope"`` is the
 #: exact set (all strips, :class:`~setmembership.PolytopeEstimator`): its interval
-#: is two LPs over all strips per row, the reference of the width ratios.
-ESTIMATORS = ("ellipsoid", "parallelotope", "validated", "polytope")
+#: is two LPs over all strips per row, the reference of the width ratios. ``"pooled"``
+#: (:class:`~setmembership.PooledParallelotopeEstimator`) is recursive, but its interval
+#: is two small LPs per row: it is predicted on the exact set's rows only.
+ESTIMATORS = ("ellipsoid", "parallelotope", "pooled", "validated", "polytope")
+#: Estimators predicted on the exact set's rows only (an LP per row).
+_LP_PREDICTED = ("pooled", "polytope")
 
 #: Most joints the command writes a figure for (``joint<j>.png``).
 _MAX_FIGURES = 32
@@ -853,13 +857,16 @@ def smallest_bound(Phi, y, scale=1.0, *, lower=None, upper=None, n_dof=None, act
 # ---------------------------------------------------------------------------
 
 def _make_estimator(name, lower, upper):
-    from .estimators import EllipsoidEstimator, ParallelotopeEstimator, PolytopeEstimator, ValidatedEstimator
+    from .estimators import (EllipsoidEstimator, ParallelotopeEstimator, PolytopeEstimator,
+                             PooledParallelotopeEstimator, ValidatedEstimator)
     from .sets import Box
 
     if name == "ellipsoid":
         return EllipsoidEstimator.from_box(lower, upper, on_inconsistent="status")
     if name == "parallelotope":
         return ParallelotopeEstimator.from_box(lower, upper, on_inconsistent="status")
+    if name == "pooled":
+        return PooledParallelotopeEstimator.from_box(lower, upper, on_inconsistent="status")
     if name == "validated":
         return ValidatedEstimator(Box(lower, upper), on_inconsistent="status")
     if name == "polytope":
@@ -921,7 +928,7 @@ def fit_estimators(Phi, y, bounds, lower, upper, names=ESTIMATORS, passes=1, see
             (est.polytope_estimator if name == "validated" else est).offer_witness(witness)
         st = np.asarray(est.update_batch(Phi, y, bounds=bounds))
         rng = np.random.default_rng(seed)
-        for _ in range(passes - 1 if name in ("ellipsoid", "parallelotope") else 0):
+        for _ in range(passes - 1 if name in ("ellipsoid", "parallelotope", "pooled") else 0):
             perm = rng.permutation(y.size)
             st = np.concatenate([st, np.asarray(est.update_batch(Phi[perm], y[perm], bounds=bounds[perm]))])
         wall = time.perf_counter() - t0
@@ -977,8 +984,9 @@ def predict_intervals(estimators, Phi, y, bounds, rows=None, exact_rows=None):
     :math:`\Theta`: every parameter not falsified by the training data, with
     noise within the bound, gives a torque in it. ``"validated"`` is
     predicted over its ellipsoid (no LP; its exact interval is the polytope's).
-    ``"polytope"`` (the exact set, two LPs over all training strips per row) is
-    predicted on ``exact_rows`` only.
+    ``"polytope"`` (the exact set, two LPs over all training strips per row) and
+    ``"pooled"`` (two LPs over its kept strips per row) are predicted on
+    ``exact_rows`` only.
 
     Parameters
     ----------
@@ -989,7 +997,7 @@ def predict_intervals(estimators, Phi, y, bounds, rows=None, exact_rows=None):
     rows : array_like of int, optional
         Rows for the recursive estimators (default all).
     exact_rows : array_like of int, optional
-        Rows for ``"polytope"`` (default ``rows``).
+        Rows for ``"polytope"`` and ``"pooled"`` (default ``rows``).
 
     Returns
     -------
@@ -1000,7 +1008,7 @@ def predict_intervals(estimators, Phi, y, bounds, rows=None, exact_rows=None):
     exact_rows = rows if exact_rows is None else np.asarray(exact_rows, dtype=int)
     out = {}
     for name, est in estimators.items():
-        r = exact_rows if name == "polytope" else rows
+        r = exact_rows if name in _LP_PREDICTED else rows
         t0 = time.perf_counter()
         lo, hi = _interval(est, name, Phi[r])
         wall = time.perf_counter() - t0
@@ -1200,7 +1208,7 @@ def identify(plant, log, *, cutoff=config.IDENTIFY_CUTOFF_HZ, split=config.IDENT
     samples = np.unique(np.linspace(0, n_test - 1, k).round().astype(int)) if k > 0 else np.zeros(0, int)
     ex_rows = (samples[:, None] * d + np.arange(d)).reshape(-1)
     t0 = time.perf_counter()
-    ests_pred = {n: e for n, e in ests.items() if n != "polytope" or ex_rows.size}
+    ests_pred = {n: e for n, e in ests.items() if n not in _LP_PREDICTED or ex_rows.size}
     preds = predict_intervals(ests_pred, test.Phi, test.y, g_test, exact_rows=ex_rows)
     timings["predictions"] = time.perf_counter() - t0
     for n, p in preds.items():

@@ -416,3 +416,42 @@ def ref_exact_vertices(A, b, lower, upper):
                 ninc.append(Z | {f})
         verts, inc = nv, ninc
     return verts
+
+
+def ref_pooled_run(lower, upper, Phi, y, bound, keep):
+    """The pooled parallelotope in plain numpy: :func:`ref_parallelotope_run`'s update plus the pool.
+
+    Before each update, a strip that cuts the zonotope's range ``[yhat - s, yhat + s]``
+    is clipped to it, with depth ``(hi - lo) / (2 s)``; the pool keeps the ``keep``
+    deepest (a deeper strip replaces the shallowest kept one, the first of equals).
+    Returns ``(kept row indices in slot order, their clipped bounds (k, 2))``.
+    """
+    lower, upper = _np.asarray(lower, float), _np.asarray(upper, float)
+    p = 0.5 * (lower + upper)
+    H = _np.diag(0.5 * (upper - lower))
+    slots, depth, bnds = [], [], []
+    for i, (phi, yy) in enumerate(zip(_np.asarray(Phi, float), _np.asarray(y, float))):
+        a = H.T @ phi
+        s = _np.abs(a).sum()
+        yh = phi @ p
+        lo, hi = max(yy - bound, yh - s), min(yy + bound, yh + s)
+        if lo > hi:
+            raise RuntimeError("empty")
+        if lo > yh - s or hi < yh + s:
+            d = (hi - lo) / (2 * s)
+            if len(slots) < keep:
+                slots.append(i), depth.append(d), bnds.append((lo, hi))
+            else:
+                k = int(_np.argmax(depth))
+                if d < depth[k]:
+                    slots[k], depth[k], bnds[k] = i, d, (lo, hi)
+        dd, sig = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        j = int(_np.argmax(_np.abs(a)))
+        if not sig < abs(a[j]) * (1 - 1e-12):
+            continue
+        lam = H[:, j] / a[j]
+        p = p + lam * (dd - yh)
+        Hn = H - _np.outer(lam, a)
+        Hn[:, j] = sig * lam
+        H = Hn
+    return _np.array(slots, dtype=int), _np.array(bnds).reshape(-1, 2)

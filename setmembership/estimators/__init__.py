@@ -5,6 +5,8 @@
 * :class:`PolytopeEstimator` -- the exact unfalsified polytope with LP centres;
 * :class:`ParallelotopeEstimator` -- recursive outer-bounding parallelotope
   (Vicino-Zappa family), O(n^2) per strip, no LP;
+* :class:`PooledParallelotopeEstimator` -- the parallelotope and a bounded pool of
+  its deepest strips, O(n^2 + K) per strip, predictions by a small LP;
 * :class:`ExactPolytopeEstimator` -- the exact feasible set kept minimal
   (facets and vertices), changed only by the strips that cut it;
 * :class:`ValidatedEstimator` -- the ellipsoid every sample, its centre checked
@@ -22,7 +24,8 @@ from .exact_polytope import ExactPolytopeEstimator
 from .kalman import KalmanEstimator
 from .parallelotope import ParallelotopeEstimator
 from .polytope import PolytopeEstimator
+from .pooled import PooledParallelotopeEstimator
 from .validated import ValidatedEstimator
 
-__all__ = ["EllipsoidEstimator", "PolytopeEstimator", "ParallelotopeEstimator", "ExactPolytopeEstimator",
+__all__ = ["EllipsoidEstimator", "PolytopeEstimator", "ParallelotopeEstimator", "PooledParallelotopeEstimator", "ExactPolytopeEstimator",
            "ValidatedEstimator", "METHODS", "KalmanEstimator", "Estimator", "CompiledEstimator", "prior_ball"]
