@@ -21,7 +21,11 @@ of its width over the exact width, with its cost per strip, all in one run:
    filled by the F-radius-optimal strip intersection of Alamo, Bravo and
    Camacho, then the candidate that minimises ``tr(G' S G)``), numpy, slow;
 4. the intersection of the library's parallelotope and ellipsoid intervals;
-5. with ``--kstrip K``: a polytope of at most ``K`` strips (limited
+5. the library's :class:`~setmembership.PooledParallelotopeEstimator` (the
+   parallelotope plus the ``K`` deepest strips it was cut by, clipped; an LP over
+   them per prediction) for ``K`` = n, 3n and 8n (the default), timed against the
+   parallelotope in the same run;
+6. with ``--kstrip K``: a polytope of at most ``K`` strips (limited
    complexity), extents by exact LPs (HiGHS), a cutting strip clipped to the
    extent and stored, the least recently active strip (zero multipliers in the
    support LPs for longest) dropped when full; on the first ``--kstrip-rows``
@@ -37,7 +41,7 @@ import time
 import numpy as np
 
 from setmembership import config
-from setmembership.estimators import EllipsoidEstimator, ParallelotopeEstimator
+from setmembership.estimators import EllipsoidEstimator, ParallelotopeEstimator, PooledParallelotopeEstimator
 from setmembership.identification import identify, synthetic_log
 from setmembership.plants.urdf import URDFArm
 
@@ -76,6 +80,35 @@ def library_passes(d, passes, rows):
             if p == 1:
                 out[name] = (lo, hi)
     return out
+
+
+def pooled(d, rows, factors=(1, 3, 8), reps=2):
+    """The pooled parallelotope for ``keep = f n``, and the parallelotope, timed interleaved (best of ``reps``)."""
+    m, n = d["Phi"].shape
+    args = (d["Phi"], d["y"])
+    best = {}
+    for _ in range(reps):
+        for f in (0,) + tuple(factors):
+            if f == 0:
+                est = ParallelotopeEstimator.from_box(d["lower"], d["upper"], on_inconsistent="status")
+            else:
+                est = PooledParallelotopeEstimator.from_box(d["lower"], d["upper"], keep=f * n,
+                                                            on_inconsistent="status")
+            t0 = time.perf_counter()
+            est.update_batch(*args, bounds=d["g"])
+            wall = time.perf_counter() - t0
+            if f not in best or wall < best[f][0]:
+                best[f] = (wall, est)
+    base = best[0][0]
+    for f in factors:
+        wall, est = best[f]
+        t0 = time.perf_counter()
+        lo, hi = est.predict_interval(d["Pt"])
+        pw = time.perf_counter() - t0
+        rows.append((f"pooled parallelotope, keep {f}n = {f * n} strips ({1e3 * pw / d['Pt'].shape[0]:.0f} ms per "
+                     f"prediction, first one builds the LP; update {wall / base:.1f}x the parallelotope's)",
+                     *ratio(hi - lo, d["exw"]), 1e6 * wall / m))
+    rows.append(("parallelotope (same run as the pooled rows)", float("nan"), float("nan"), 1e6 * base / m))
 
 
 # ------------------------------------------------------------------ numpy prototypes (generator form)
@@ -214,6 +247,7 @@ def main():
     lo = np.maximum(lib["parallelotope"][0], lib["ellipsoid"][0])
     hi = np.minimum(lib["parallelotope"][1], lib["ellipsoid"][1])
     rows.append(("parallelotope and ellipsoid intervals intersected, 1 pass", *ratio(hi - lo, d["exw"]), float("nan")))
+    pooled(d, rows)
     for label, rules, kw in (("numpy parallelotope, volume rule", ["vol"], {}),
                              ("numpy parallelotope, regressor-metric rule", ["metric"], {}),
                              ("numpy 3 parallelotopes, cooperative clipping", ["vol", "rank1", "rank2"],

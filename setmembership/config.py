@@ -367,6 +367,6 @@ __all__ += ["LP_SIFT_HOT"]
 
 #: Strips kept by :class:`~setmembership.PooledParallelotopeEstimator`, per parameter
 #: (``keep = POOL_KEEP_FACTOR * n`` unless given): the deepest cuts of the parallelotope.
-POOL_KEEP_FACTOR = 3
+POOL_KEEP_FACTOR = 8
 
 __all__ += ["POOL_KEEP_FACTOR"]

@@ -10,6 +10,8 @@ nearest to the rational phi' theta + v, and the row is kept when
 * the ellipsoid: (theta - c)' P^-1 (theta - c) <= 1 with the stored centre
   and U-D factor, in fractions (z = U^-1 (theta - c) by exact back substitution);
 * the parallelotope: lo <= R theta <= hi for its stored strips, in fractions;
+* the pooled parallelotope: the parallelotope as above and ``p <= S theta <= q`` for
+  every kept strip, in fractions, then its interval hull and predict_interval;
 * the all-strips polytope: its interval hull and predict_interval contain the truth;
 * the validated estimator: both parts as above.
 
@@ -28,8 +30,8 @@ from conftest import examples
 from hypothesis import HealthCheck, Phase, example, given, settings
 from hypothesis import strategies as st
 
-from setmembership import (EllipsoidEstimator, ParallelotopeEstimator, PolytopeEstimator, Status,
-                           ValidatedEstimator)
+from setmembership import (EllipsoidEstimator, ParallelotopeEstimator, PolytopeEstimator,
+                           PooledParallelotopeEstimator, Status, ValidatedEstimator)
 from setmembership.sets import Box, Ellipsoid
 
 STATS = {}
@@ -203,6 +205,41 @@ def run_parallelotope(case):
     return losses
 
 
+def pool_violation(est, theta):
+    """Largest violation of p <= S theta <= q over the kept strips (fractions), <= 0 when the truth is inside."""
+    S, p, q = est.pool
+    worst = Fraction(-1)
+    for k in range(S.shape[0]):
+        t = dot_exact(S[k], theta)
+        worst = max(worst, _q(p[k]) - t, t - _q(q[k]))
+    return worst
+
+
+def run_pooled(case):
+    theta, lower, upper, Phi, y, b = case
+    name = "pooled parallelotope"
+    est = PooledParallelotopeEstimator(lower, upper, keep=2, on_inconsistent="status")
+    _stat(name, "trials")
+    losses = []
+    for i in range(Phi.shape[0]):
+        st_ = est.update(Phi[i], y[i], b[i])
+        if st_ == Status.UPDATED:
+            _stat(name, "updates")
+        viol = max(parallelotope_violation(est, theta), pool_violation(est, theta))
+        if st_ == Status.INCONSISTENT or viol > 0:
+            losses.append((i, int(st_), float(viol)))
+            break
+    if not losses and est.n_kept:
+        lo, hi = est.interval_hull()
+        if hull_misses(lo, hi, theta):
+            losses.append(("hull", lo.tolist(), hi.tolist()))
+        plo, phi_ = est.predict_interval(Phi[-1])
+        if interval_misses(plo, phi_, Phi[-1], theta):
+            losses.append(("predict_interval", float(plo), float(phi_)))
+    _stat(name, "losses", bool(losses))
+    return losses
+
+
 def run_polytope(case, name="polytope (all strips)", cls=PolytopeEstimator):
     theta, lower, upper, Phi, y, b = case
     est = cls(Box(lower, upper), on_inconsistent="status")
@@ -250,6 +287,14 @@ def test_parallelotope_keeps_truth_exactly(p):
     case = _case(p)
     if case is not None:
         assert run_parallelotope(case) == []
+
+
+@settings(max_examples=examples(40, 600), **SETTINGS)
+@given(p=case_params)
+def test_pooled_parallelotope_keeps_truth_exactly(p):
+    case = _case(p)
+    if case is not None:
+        assert run_pooled(case) == []
 
 
 # Holes of the all-strips polytope found by this test with the HiGHS-only LP path, closed since

@@ -125,7 +125,13 @@ class PooledParallelotopeEstimator(ParallelotopeEstimator):
             raise ValueError("drift: PooledParallelotopeEstimator has no drift step (use ParallelotopeEstimator)")
 
     def predict(self, drift=None):
-        """Not available: the kept strips have no drift step."""
+        """Not available: the kept strips have no drift step (always raises ``ValueError``).
+
+        Parameters
+        ----------
+        drift : optional
+            Ignored.
+        """
         raise ValueError("drift: PooledParallelotopeEstimator has no drift step (use ParallelotopeEstimator)")
 
     # ------------------------------------------------------------ kernel glue
@@ -209,7 +215,14 @@ class PooledParallelotopeEstimator(ParallelotopeEstimator):
         return np.vstack([A, S, -S]), np.concatenate([b, q, -p])
 
     def contains(self, theta, tol=config.CONTAINS_TOL):
-        """Whether ``theta`` is in the parallelotope and in every kept strip (relative tolerance as the parallelotope's)."""
+        """Whether ``theta`` is in the parallelotope and in every kept strip.
+
+        Parameters
+        ----------
+        theta : array_like (n,)
+        tol : float
+            Relative tolerance, as for :meth:`ParallelotopeEstimator.contains`.
+        """
         x = as_vector(theta, "theta", self._n)
         tol = as_nonnegative_scalar(tol, "tol")
         if not super().contains(x, tol):
@@ -248,6 +261,10 @@ class PooledParallelotopeEstimator(ParallelotopeEstimator):
         (:meth:`PolytopeEstimator.predict_interval`), intersected with the
         parallelotope's own certified range.
 
+        Parameters
+        ----------
+        phi : array_like, shape (n,) or (m, n)
+
         Returns
         -------
         lower, upper : float or ndarray (m,)
@@ -275,7 +292,12 @@ class PooledParallelotopeEstimator(ParallelotopeEstimator):
         self._unsupported("vertices()")
 
     def shadow(self, dims):
-        """Not available for the pooled set."""
+        """Not available for the pooled set.
+
+        Parameters
+        ----------
+        dims : sequence of two int
+        """
         self._unsupported("shadow()")
 
     def log_volume(self):

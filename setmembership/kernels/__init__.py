@@ -26,6 +26,8 @@ codes instead of exceptions (the state arrays change only when a kernel returns
 
 * :mod:`setmembership.kernels.parallelotope` -- the Vicino-Zappa parallelotope
   update and its drift step;
+* :mod:`setmembership.kernels.pool` -- the pool of deepest strips of the
+  pooled parallelotope, around the parallelotope's update;
 * :mod:`setmembership.kernels.vertex` -- the double-description cut of the
   exact recursive polytope (facets, vertices and their incidence).
 
@@ -34,7 +36,7 @@ live with the other LP code.
 """
 
 from . import ellipsoid as _ellipsoid
-from . import parallelotope, vertex  # noqa: F401  (submodules, imported for ``kernels.parallelotope``)
+from . import parallelotope, pool, vertex  # noqa: F401  (submodules, imported for ``kernels.parallelotope``)
 from .ellipsoid import *  # noqa: F401,F403
 from .ellipsoid import __all__ as _ellipsoid_all
 

@@ -123,7 +123,21 @@ def pool_update_rows(state, n, S, plo, phi_hi, depth, meta, Phi, y, bounds, infl
                      statuses, a2):
     """:func:`pool_update` for each row of ``Phi``; every row is checked first.
 
-    Returns -1 when all rows were processed, else the row at which it stopped
+    Parameters
+    ----------
+    state, n, S, plo, phi_hi, depth, meta, inflation, a2
+        As for :func:`pool_update`.
+    Phi, y, bounds : float64 arrays (m, n), (m,), (m,)
+        The strips :math:`|y_i - \\varphi_i^\\top\\theta| \\le \\gamma_i`.
+    stop_on_inconsistent : bool
+        Stop at the first inconsistent row.
+    statuses : int8 array (m,)
+        The status of each row processed.
+
+    Returns
+    -------
+    int
+        -1 when all rows were processed, else the row at which it stopped
     (an invalid row, nothing applied; or, with ``stop_on_inconsistent``, the
     first inconsistent row, the rows before it applied). The packed state's
     status counters are not touched (the caller counts).
