@@ -85,6 +85,8 @@ def test_validation_names_argument_and_keeps_state():
             PooledParallelotopeEstimator.from_box(-np.ones(3), np.ones(3), keep=keep)
     with pytest.raises(ValueError, match="drift"):
         est.predict(0.1)
+    with pytest.raises(TypeError, match="compiled"):
+        est.loop_state()
 
 
 def test_inconsistent_policies():

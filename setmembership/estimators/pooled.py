@@ -134,6 +134,11 @@ class PooledParallelotopeEstimator(ParallelotopeEstimator):
         """
         raise ValueError("drift: PooledParallelotopeEstimator has no drift step (use ParallelotopeEstimator)")
 
+    def loop_state(self):
+        """Not available: a compiled loop would update the parallelotope and not the pool."""
+        raise TypeError("PooledParallelotopeEstimator has no compiled-loop state (its pool is updated by "
+                        "update / update_batch only)")
+
     # ------------------------------------------------------------ kernel glue
     def _pool_args(self):
         return self._S, self._plo, self._phi_hi, self._depth, self._meta
