@@ -376,3 +376,9 @@ REPRODUCE_QUICK_DRAWS = 3
 #: Reproduction: relative change of the strips' half-widths in a perturbed draw.
 REPRODUCE_DRAW_BOUND_PERTURBATION = 1e-9
 __all__ += ["REPRODUCE_DRAWS", "REPRODUCE_QUICK_DRAWS", "REPRODUCE_DRAW_BOUND_PERTURBATION"]
+
+#: Strips kept by :class:`~setmembership.PooledParallelotopeEstimator`, per parameter
+#: (``keep = POOL_KEEP_FACTOR * n`` unless given): the deepest cuts of the parallelotope.
+POOL_KEEP_FACTOR = 8
+
+__all__ += ["POOL_KEEP_FACTOR"]
