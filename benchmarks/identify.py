@@ -4,7 +4,7 @@ A 21 s log of the Panda (7 joints, 43 base + 21 friction parameters) from
 :func:`setmembership.identification.synthetic_log` (model error, noise,
 quantisation, irregular sampling), about 10k training strips. Prints:
 
-* the time of each stage of :func:`setmembership.identification.identify`
+* the time of each stage of :func:`setmembership.experiments.identify.identify`
   (log to strips, the smallest bound LP, each estimator's training updates and
   held-out predictions); the exact set's interval on a subsample of held-out
   rows (two LPs over all strips per row);
@@ -23,7 +23,8 @@ import time
 
 import numpy as np
 
-from setmembership.identification import identify, render_widths, synthetic_log
+from setmembership.experiments.identify import identify, render_widths
+from setmembership.identification import synthetic_log
 from setmembership.plants.urdf import URDFArm
 
 

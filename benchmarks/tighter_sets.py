@@ -42,7 +42,8 @@ import numpy as np
 
 from setmembership import config
 from setmembership.estimators import EllipsoidEstimator, ParallelotopeEstimator, PooledParallelotopeEstimator
-from setmembership.identification import identify, synthetic_log
+from setmembership.experiments.identify import identify
+from setmembership.identification import synthetic_log
 from setmembership.plants.urdf import URDFArm
 
 

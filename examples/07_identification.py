@@ -18,7 +18,8 @@ import tempfile
 
 import numpy as np
 
-from setmembership.identification import identify, load_log, render_widths, save_log, synthetic_log
+from setmembership.experiments.identify import identify, render_widths
+from setmembership.identification import load_log, save_log, synthetic_log
 from setmembership.plants.urdf import URDFArm
 
 

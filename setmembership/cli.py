@@ -21,7 +21,7 @@ Sub-commands:
 * ``setmembership identify LOG [--robot ur5|panda|PATH.urdf] [--friction ...]
   [--cutoff HZ] [--split F] [--margin M] [--estimators ...] [--out DIR]`` --
   bounded-error identification from a measured log (NPZ or CSV) with guaranteed
-  torque bands on its held-out part (:func:`setmembership.identification.identify`).
+  torque bands on its held-out part (:func:`setmembership.experiments.identify.identify`).
 
 ``python -m setmembership`` is the same tool.
 
@@ -553,7 +553,8 @@ def build_parser():
 
 def _identify_parser(sub, out_help):
     from . import config
-    from .identification import ESTIMATORS, OUTPUT_FILES as IDENTIFY_FILES
+    from .experiments.identify import OUTPUT_FILES as IDENTIFY_FILES
+    from .identification import ESTIMATORS
 
     ide = sub.add_parser(
         "identify", help="bounded-error identification from a measured log, guaranteed torque bands (extra 'robots')",
@@ -598,7 +599,8 @@ def _identify(args, say):
     except ImportError as exc:
         print(f"{_PROG}: error: {exc}", file=sys.stderr)
         return 2
-    from .identification import identify, load_log, write_outputs
+    from .experiments.identify import identify, write_outputs
+    from .identification import load_log
 
     if args.exact_rows < 0:
         print(f"{_PROG}: error: --exact-rows must be >= 0, got {args.exact_rows}", file=sys.stderr)

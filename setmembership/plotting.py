@@ -8,7 +8,7 @@
 * :func:`robot_figures` -- the robot experiment of :func:`setmembership.experiments.robot.run_robot`
   (nominal run's time series, falsifications per interval, box plots over the runs);
 * :func:`identify_figures` -- measured torque against each estimator's guaranteed
-  band on the held-out part of a log (:func:`setmembership.identification.identify`).
+  band on the held-out part of a log (:func:`setmembership.experiments.identify.identify`).
 
 Every function takes plain data (simulation results, dicts of arrays) and writes
 PNG files; nothing here computes an estimate.
@@ -643,7 +643,7 @@ def identify_figures(result, out, max_joints=32):
 
     Parameters
     ----------
-    result : setmembership.identification.IdentificationResult
+    result : setmembership.experiments.identify.IdentificationResult
     out : str or path
         Directory (exists).
     max_joints : int

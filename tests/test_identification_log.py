@@ -17,7 +17,8 @@ sys.path.insert(0, os.path.dirname(__file__))
 from test_plants_urdf import two_link_urdf  # noqa: E402
 
 from setmembership import PolytopeEstimator, Status, config  # noqa: E402
-from setmembership.identification import (check_log, identify, load_log, log_to_strips, predict_intervals,  # noqa: E402
+from setmembership.experiments.identify import identify  # noqa: E402
+from setmembership.identification import (check_log, load_log, log_to_strips, predict_intervals,  # noqa: E402
                                           fit_estimators, save_log, smallest_bound, synthetic_log)
 from setmembership.plants import ARXModel, SingleLink, TwoLinkArm, parameter_names  # noqa: E402
 from setmembership.plants.urdf import URDFArm  # noqa: E402

@@ -57,3 +57,15 @@ def test_no_import_circle_between_sets_and_validation():
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and id(node) not in inside_hook:
             assert not (node.module or "").startswith("sets"), ast.dump(node)
+
+
+@pytest.mark.parametrize("name", ["identify", "IdentificationResult", "write_outputs", "render_report",
+                                  "render_widths", "OUTPUT_FILES"])
+def test_the_identify_jobs_old_names_warn(name):
+    from setmembership import identification
+    from setmembership.experiments import identify as job
+
+    with pytest.warns(DeprecationWarning, match=f"experiments.identify.{name}"):
+        assert getattr(identification, name) is getattr(job, name)
+    with pytest.raises(AttributeError):
+        identification.no_such_name  # noqa: B018

@@ -13,12 +13,13 @@ each of them:
   (``setmembership compare``);
 * :mod:`~setmembership.experiments.robot` -- the closed loop on URDF arms over
   perturbed trials (``setmembership robot``);
+* :mod:`~setmembership.experiments.identify` -- a measured log to
+  guaranteed torque bands on its held-out part, with the report and the
+  figures (``setmembership identify``), on the pipeline of
+  :mod:`setmembership.identification` (log -> strips -> bound -> estimators);
 * :mod:`~setmembership.experiments.output` -- what they share: the output
   directory that is replaced as a whole, the serial executor and the trial
   loop.
-
-The identification of a robot from a measured log (``setmembership identify``)
-is :mod:`setmembership.identification`: a log is one more source of strips.
 """
 
-__all__ = ["paper", "compare", "robot", "output"]
+__all__ = ["paper", "compare", "robot", "identify", "output"]
