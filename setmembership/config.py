@@ -264,6 +264,16 @@ PAYLOAD_DRIFT_MARGIN = 1.5
 
 __all__ += ["PAYLOAD_DRIFT_MARGIN"]
 
+#: The payload-shaped prior of a least-squares reference (``robot.payload_covariance``):
+#: standard deviation of the payload mass as a multiple of the experiment's payload, the
+#: payload's extent (m: first moments up to mass x extent, inertias up to mass x extent^2),
+#: and the standard deviation of every base parameter across the payload's directions.
+PAYLOAD_PRIOR_MASS_FACTOR = 2.0
+PAYLOAD_PRIOR_REACH = 0.1
+PAYLOAD_PRIOR_ACROSS = 1e-3
+
+__all__ += ["PAYLOAD_PRIOR_MASS_FACTOR", "PAYLOAD_PRIOR_REACH", "PAYLOAD_PRIOR_ACROSS"]
+
 #: Drift steps (``predict`` of the parallelotope, the polytopes and the validated
 #: estimator): a step that would take a bound of the set beyond this magnitude is
 #: refused (``ValueError``, state unchanged). The vertex, extent and LP computations

@@ -94,7 +94,8 @@ ROBOT_DEFAULTS = {
 ROBOTS = ("ur5", "ur10", "panda", "z1", "two-link")
 
 #: The controllers of the load-switching experiment (see the module notes).
-CONTROLLERS = ("ellipsoid", "parallelotope", "parallelotope-chebyshev", "exact-polytope", "validated", "lp", "lp-ellipsoid", "true-parameter")
+CONTROLLERS = ("ellipsoid", "parallelotope", "parallelotope-chebyshev", "exact-polytope", "validated", "lp", "lp-ellipsoid",
+               "lp-rls", "lp-kalman", "rls", "kalman", "true-parameter")
 #: Run by default (real-time capable; ``"exact-polytope"`` is added for at most 16 parameters).
 #: (The interval-hull midpoint of a parallelotope is its centre: the set is centrally symmetric.)
 DEFAULT_CONTROLLERS = ("ellipsoid", "parallelotope", "true-parameter")
@@ -263,10 +264,101 @@ def robot_scenario(arm, t_final=2.0, payload=None, payload_com=None, interval=0.
                     disturbance_phase=phase, name=f"payload 0 / {cfg['payload']:g} kg every {interval:g} s", **extra)
 
 
+def _payload_scale(arm):
+    """:math:`\\bar m` of the payload-shaped prior: ``config.PAYLOAD_PRIOR_MASS_FACTOR`` times the arm's nominal payload.
+
+    The nominal payload is the robot's entry of :data:`ROBOT_DEFAULTS` (the
+    UR5's 5 kg and the Panda's 3 kg are their rated payloads), not the
+    scenario's draw.
+    """
+    from . import config
+
+    return config.PAYLOAD_PRIOR_MASS_FACTOR * float(_config(arm, None)["payload"])
+
+
 def _unfalsified(arm, dbar, lo, up, estimator, **kw):
     from .control import UnfalsifiedController
 
     return UnfalsifiedController(estimator, dbar=dbar, plant=arm, prior_box=(lo, up), **kw)
+
+
+def payload_directions(arm):
+    """How a payload on the last body moves the base parameters: one column per inertial parameter of the payload.
+
+    A rigid payload adds its inertial parameters :math:`\pi` to the last
+    body's, and the base parameters are linear in the bodies' parameters, so
+    :math:`\theta(\pi) = \theta_0 + G\pi`. For a URDF arm :math:`\pi` is
+    Pinocchio's ``[m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz]``
+    of the last body (10 columns; the friction and armature entries do not
+    move); for the two-link arm :math:`\pi = (m_e, I_e)` (2 columns).
+
+    Parameters
+    ----------
+    arm : URDFArm or TwoLinkArm
+
+    Returns
+    -------
+    ndarray (n_params, k)
+    """
+    if _arm_name(arm) == "two-link":
+        th = arm.payload_theta(2.0, 0.25)
+        return np.stack([arm.payload_theta(3.0, 0.25) - th, arm.payload_theta(2.0, 1.25) - th], axis=1)
+    model = arm.model
+    full = np.concatenate([np.asarray(model.inertias[i].toDynamicParameters(), float) for i in range(1, model.njoints)])
+    base = arm.base_parameters(full)
+    G = np.zeros((arm.n_params, 10))
+    for j in range(10):
+        f = full.copy()
+        f[full.shape[0] - 10 + j] += 1.0
+        G[:base.shape[0], j] = arm.base_parameters(f) - base
+    return G
+
+
+def payload_covariance(arm, mass, reach=None, across=None):
+    """A prior covariance of the base parameters shaped like a payload on the last body.
+
+    .. math::
+
+        P_0 = G\,\operatorname{diag}(s)^2\,G^\top + \epsilon^2 I, \qquad
+        s = \bar m\,(1, \rho, \rho, \rho, \rho^2, \dots, \rho^2),
+
+    with :math:`G` of :func:`payload_directions` (the two-link arm:
+    :math:`s = \bar m\,(1, \rho^2)`), :math:`\bar m` = ``mass`` the standard
+    deviation of the payload mass, :math:`\rho` = ``reach`` its extent and
+    :math:`\epsilon` = ``across`` what the parameter may move across the
+    payload's directions. A least-squares estimate restarted with this prior at
+    a load switch explains the new data by a change of payload first: a few
+    samples (6 or 7 strips each) determine the payload's 10 parameters, where a
+    prior as wide as the box leaves 36 or 43 directions to a handful of strips.
+
+    Parameters
+    ----------
+    arm : URDFArm or TwoLinkArm
+    mass : float
+        :math:`\bar m` (kg).
+    reach : float, optional
+        :math:`\rho` (m), default ``config.PAYLOAD_PRIOR_REACH``.
+    across : float, optional
+        :math:`\epsilon`, default ``config.PAYLOAD_PRIOR_ACROSS``.
+
+    Returns
+    -------
+    ndarray (n_params, n_params)
+    """
+    from . import config
+
+    reach = config.PAYLOAD_PRIOR_REACH if reach is None else float(reach)
+    across = config.PAYLOAD_PRIOR_ACROSS if across is None else float(across)
+    mass = float(mass)
+    if not (mass > 0 and reach > 0 and across > 0 and math.isfinite(mass + reach + across)):
+        raise ValueError(f"mass, reach and across must be positive, got {mass!r}, {reach!r}, {across!r}")
+    G = payload_directions(arm)
+    if G.shape[1] == 2:
+        sd = mass * np.array([1.0, reach * reach])
+    else:
+        sd = mass * np.array([1.0] + [reach] * 3 + [reach * reach] * 6)
+    Gs = G * sd
+    return Gs @ Gs.T + across * across * np.eye(arm.n_params)
 
 
 def robot_controllers(arm, scenario, names=None, prior=None, bound_scale=1.0):
@@ -291,6 +383,7 @@ def robot_controllers(arm, scenario, names=None, prior=None, bound_scale=1.0):
     from .control import ComputedTorqueController
     from .estimators.ellipsoid import EllipsoidEstimator
     from .estimators.exact_polytope import ExactPolytopeEstimator
+    from .estimators.kalman import KalmanEstimator
     from .estimators.parallelotope import ParallelotopeEstimator
     from .estimators.polytope import PolytopeEstimator
     from .estimators.validated import ValidatedEstimator
@@ -301,6 +394,14 @@ def robot_controllers(arm, scenario, names=None, prior=None, bound_scale=1.0):
     dbar = 2.0 * np.asarray(scenario.disturbance_amplitude) * float(bound_scale)
     theta0 = scenario.thetas[0] if _arm_name(arm) == "two-link" else None
     kw = dict(theta0=theta0, theta_fallback=theta0)
+    mean = 0.5 * (lo + up)  # the references restart at the parameter in the loop at every reset
+
+    def rls():  # least squares with the payload-shaped prior (restarted at every reset)
+        return KalmanEstimator(mean, payload_covariance(arm, _payload_scale(arm)), rows_per_sample=arm.n_dof)
+
+    def kalman():  # least squares with the prior of the box
+        return KalmanEstimator.from_box(lo, up, rows_per_sample=arm.n_dof)
+
     make = {
         "ellipsoid": lambda: _unfalsified(arm, dbar, lo, up,
                                           EllipsoidEstimator.from_box(lo, up, on_inconsistent="status"), **kw),
@@ -317,6 +418,13 @@ def robot_controllers(arm, scenario, names=None, prior=None, bound_scale=1.0):
         "lp-ellipsoid": lambda: _unfalsified(
             arm, dbar, lo, up, PolytopeEstimator(Box(lo, up), on_inconsistent="status"),
             reference=EllipsoidEstimator.from_box(lo, up, on_inconsistent="status"), **kw),
+        "rls": lambda: _unfalsified(arm, dbar, lo, up, rls(), **kw),
+        "lp-rls": lambda: _unfalsified(arm, dbar, lo, up, PolytopeEstimator(Box(lo, up), on_inconsistent="status"),
+                                       centre="nearest", reference=rls(), **kw),
+        "kalman": lambda: _unfalsified(arm, dbar, lo, up, kalman(), **kw),
+        "lp-kalman": lambda: _unfalsified(arm, dbar, lo, up,
+                                          PolytopeEstimator(Box(lo, up), on_inconsistent="status"),
+                                          centre="nearest", reference=kalman(), **kw),
         "true-parameter": lambda: ComputedTorqueController(None, plant=arm),
     }
     out = {}
@@ -604,9 +712,12 @@ def _run_metrics(name, res, controller, interval, compiled_cost):
         m["compute_kind"] = f"compiled updates and centres replayed ({rows} strips)"
     else:
         walls = cc["wall_s"][np.isfinite(cc["wall_s"])]
-        feeds = cc["feed_wall_s"][np.isfinite(cc["feed_wall_s"])]
-        compute = float(walls.sum() + feeds.sum())
-        m["compute_kind"] = "measured: centre computations plus feeding the strips"
+        total_feed = getattr(controller, "feed_wall_s", None)
+        if total_feed is None:
+            feeds = cc["feed_wall_s"][np.isfinite(cc["feed_wall_s"])]
+            total_feed = feeds.sum()
+        compute = float(walls.sum() + total_feed)
+        m["compute_kind"] = "measured: centre computations plus feeding the strips (all of them)"
     m["compute_s"] = float(compute)
     m["compute_us_per_sample"] = float(1e6 * compute / n) if n else None
     m["real_time_factor"] = float(compute / sim_s) if sim_s else None

@@ -40,7 +40,17 @@ Chebyshev centre, ties to a        ``centre="chebyshev",                  the sa
 recursive set's centre             reference=EllipsoidEstimator(...)``    companion's updates
 interval-hull midpoint             ``centre="minimax"``                   2n extents (parallelotope)
                                                                           or 2n LPs (polytope)
+the point of the set nearest (L1)  ``centre="nearest",                    a containment test; an LP
+to a companion's estimate          reference=KalmanEstimator(...)``       when the estimate is outside
 =================================  =====================================  ==========================
+
+``centre="nearest"`` (estimators with ``nearest_point``: the all-strips
+polytope) puts in the loop the point of the unfalsified set closest to the
+reference (``reference="theta"``: the parameter in the loop, the smallest
+change; a companion: its estimate, e.g. a recursive least-squares estimate,
+which is returned as it is whenever the data since the reset do not falsify
+it). The loop thus gets the guarantee of the set (the point meets every strip
+since the reset) and the tracking of the point estimate.
 
 A ``reference`` estimator is a *companion*: it is given the same strips as
 ``estimator`` (with its own inconsistency policy, which should be
@@ -96,7 +106,7 @@ __all__ = ["UnfalsifiedController", "physical_prior", "CENTRE_METHODS", "REFEREN
            "ellipsoid_update_flops", "parallelotope_update_flops", "ELLIPSOID_RESETS"]
 
 #: Accepted values of ``centre``: ``"auto"`` picks by estimator type (see module doc).
-CENTRE_METHODS = ("auto", "chebyshev", "minimax", "center")
+CENTRE_METHODS = ("auto", "chebyshev", "minimax", "center", "nearest")
 
 #: Accepted strings of ``reference`` (the Chebyshev centre's tie-break): the parameter
 #: in the loop (the paper), or the estimator's own default (``reference=None``).
@@ -269,7 +279,9 @@ class UnfalsifiedController:
         towards: ``"theta"`` (default, the parameter in the loop),
         ``"own"`` (the estimator's default), or a companion estimator of the
         same size, fed the same strips and reset with this one, whose
-        ``center`` is the reference (not with ``auto_reset``). See the module notes.
+        ``center`` is the reference (not with ``auto_reset``). With
+        ``centre="nearest"``: the point whose nearest point of the set enters
+        the loop (``"own"`` is the parameter in the loop too). See the module notes.
 
     Attributes
     ----------
@@ -383,6 +395,9 @@ class UnfalsifiedController:
         self.switching = switching
         if centre not in CENTRE_METHODS:
             raise ValueError(f"centre must be one of {CENTRE_METHODS}, got {centre!r}")
+        if centre == "nearest" and not hasattr(estimator, "nearest_point"):
+            raise ValueError(f"centre='nearest' needs an estimator with nearest_point (e.g. PolytopeEstimator), "
+                             f"got {type(estimator).__name__}")
         self.centre = centre
         if prior_box is None:
             if not hasattr(self.plant, "physical_prior_box"):
@@ -426,6 +441,8 @@ class UnfalsifiedController:
         self.compiled = is_compiled(estimator)
         self.state = sw.new_switch_state(self.theta0)
         self._fallback = self.fallback_theta()
+        #: wall time (s) spent in :meth:`feed` since the last :meth:`restart` (the estimator's and the companion's updates)
+        self.feed_wall_s = 0.0
 
     # ------------------------------------------------------------- state
     @property
@@ -517,6 +534,7 @@ class UnfalsifiedController:
         """Back to the initial state: ``theta0`` in the loop, estimator reset, records cleared."""
         self.state = sw.new_switch_state(self.theta0, self.state.incons_log.shape[0])
         self._history = None
+        self.feed_wall_s = 0.0
         self._reset_estimator()
 
     def reset(self, t=None):
@@ -668,6 +686,13 @@ class UnfalsifiedController:
         option (``estimator.drift`` not None) gets one sample per call, so that
         its drift step comes once per sample, as in the compiled loop.
         """
+        t0 = time.perf_counter()
+        try:
+            return self._feed(Phi, y, times)
+        finally:
+            self.feed_wall_s += time.perf_counter() - t0
+
+    def _feed(self, Phi, y, times):
         Phi = np.ascontiguousarray(Phi, dtype=float)
         y = np.ascontiguousarray(y, dtype=float)
         times = np.ascontiguousarray(np.resize(np.asarray(times, dtype=float), Phi.shape[0]))
@@ -873,13 +898,16 @@ class UnfalsifiedController:
         iterations = -1
         t0 = time.perf_counter()
         try:
-            if method == "chebyshev":
+            if method in ("chebyshev", "nearest"):
                 ref = self.reference
                 if isinstance(ref, str):
                     point = self.state.theta.copy() if ref == "theta" else None
                 else:
                     point = ref.center
-                c, _radius = est.chebyshev_center(reference=point)
+                if method == "nearest":
+                    c = est.nearest_point(self.state.theta.copy() if point is None else point)
+                else:
+                    c, _radius = est.chebyshev_center(reference=point)
             elif method == "minimax":
                 c = est.minimax_center()
             else:
@@ -888,7 +916,7 @@ class UnfalsifiedController:
             c = np.full(self.n_params, np.nan)
         wall = time.perf_counter() - t0
         last = getattr(est, "last_solve", None)
-        if isinstance(last, dict) and (method == "chebyshev" or "fallback" in last):
+        if isinstance(last, dict) and (method in ("chebyshev", "nearest") or "fallback" in last):
             for key in ("iterations", "nit", "lp_iterations"):
                 if key in last:
                     iterations = int(last[key])

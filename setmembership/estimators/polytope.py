@@ -643,6 +643,67 @@ class PolytopeEstimator(DriftOption):
             self._witness = x.copy()
         return x.copy(), radius
 
+    def nearest_point(self, reference):
+        r"""The point of the set closest to ``reference`` in the L1 norm (``reference`` itself when inside).
+
+        .. math::
+
+            \hat\theta = \arg\min_{\theta \in \Theta} \|\theta - \theta_{ref}\|_1 ,
+
+        an LP: the tie-break of :meth:`chebyshev_center` with the radius
+        bound :math:`r \ge 0` instead of :math:`r \ge r^*(1 - \text{LP\_TIE\_RTOL})`,
+        so every point of the set competes. A reference that satisfies every
+        constraint in floating point is returned as it is, without an LP (the
+        common case for a good point estimate); otherwise the Chebyshev LP is
+        solved first (its optimum starts the tie-break, and decides emptiness).
+
+        Parameters
+        ----------
+        reference : array_like of shape (n,)
+
+        Returns
+        -------
+        ndarray of shape (n,)
+            A point of the set (within the LP tolerance); ``last_solve["status"]``
+            is ``"inside"`` when ``reference`` was returned as it is.
+
+        Raises
+        ------
+        InconsistentDataError
+            If the set is empty.
+        """
+        ref = as_vector(reference, "reference", self._n)
+        t0 = time.perf_counter()
+        if self._verifies(ref):
+            self.last_solve = _record("nearest", t0, [], self._m, "inside")
+            return ref.copy()
+        x1, r1, res1, An, bn = self._cheb_lp()
+        if r1 < -self._empty_tol(x1):
+            self.last_solve = _record("nearest", t0, [res1], An.shape[0], "infeasible")
+            raise InconsistentDataError(f"the feasible set is empty (inscribed radius {r1:.3g})",
+                                        row=-1, residual=float("nan"), bound=float("nan"))
+        r_min = min(r1, 0.0)
+        results = [res1]
+        x2 = None
+        if not isinstance(res1, LPResult):
+            x2 = self._lp.tiebreak(r_min, ref, self._outer_lower, self._outer_upper, res1)
+            self.n_solves += 1
+            results.append(self._lp.last_tiebreak)
+            if x2 is None:
+                self.n_lp_fallbacks += 1
+                An, bn = self._halfspaces(normalise=True)
+        if x2 is None:
+            res2 = tiebreak_lp(An, bn, r_min, ref)
+            self.n_solves += 1
+            results.append(res2)
+            if res2.status == 0 and res2.x is not None:
+                x2 = res2.x[:self._n] + 0.0
+        x = x1
+        if x2 is not None and float((bn - An @ x2).min()) >= r_min - self._empty_tol(x2):
+            x = x2
+        self.last_solve = _record("nearest", t0, results, An.shape[0], "optimal")
+        return x.copy()
+
     def interval_hull(self):
         r"""Tight per-axis bounds of the set: ``2n`` LPs, results certified by LP duality.
 
