@@ -68,7 +68,7 @@ import numpy as np
 __all__ = ["robot_scenario", "robot_controllers", "robot_payload_scenario", "robot_payload_controllers",
            "trial_perturbation", "payload_direction_drift", "prior_box", "run_robot", "run_robot_trial", "summarize", "render_table", "ROBOT_DEFAULTS",
            "ROBOTS", "CONTROLLERS", "DEFAULT_CONTROLLERS", "SLOW_CONTROLLERS", "PAYLOAD_CONTROLLERS",
-           "PAYLOAD_PROFILES", "OUTPUT_FILES", "TRACKING_MAX_ERROR_MRAD", "GENERIC_DISTURBANCE_ACCELERATION", "BOUND_PERTURBATION", "PAYLOAD_RANGE"]
+           "PAYLOAD_PROFILES", "OUTPUT_FILES", "EARLY_FALSIFICATION", "payload_directions", "payload_covariance", "TRACKING_MAX_ERROR_MRAD", "GENERIC_DISTURBANCE_ACCELERATION", "BOUND_PERTURBATION", "PAYLOAD_RANGE"]
 
 #: The experiment's settings per robot: disturbance amplitude per joint (N m, the
 #: strips' half-widths are twice these, as the paper's ``dbar = 2 |d|``), its
@@ -95,7 +95,7 @@ ROBOTS = ("ur5", "ur10", "panda", "z1", "two-link")
 
 #: The controllers of the load-switching experiment (see the module notes).
 CONTROLLERS = ("ellipsoid", "parallelotope", "parallelotope-chebyshev", "exact-polytope", "validated", "lp", "lp-ellipsoid",
-               "lp-rls", "lp-kalman", "rls", "kalman", "true-parameter")
+               "lp-rls", "lp-rls-early", "lp-kalman", "rls", "kalman", "true-parameter")
 #: Run by default (real-time capable; ``"exact-polytope"`` is added for at most 16 parameters).
 #: (The interval-hull midpoint of a parallelotope is its centre: the set is centrally symmetric.)
 DEFAULT_CONTROLLERS = ("ellipsoid", "parallelotope", "true-parameter")
@@ -110,6 +110,10 @@ PAYLOAD_PROFILES = ("switch", "ramp")
 #: A run tracks when its largest error after the first interval stays below this on every
 #: joint (mrad; 1/12 of the trajectory's 0.6 rad swing).
 TRACKING_MAX_ERROR_MRAD = 50.0
+#: ``"lp-rls-early"`` declares the parameter in the loop falsified when a residual exceeds this
+#: fraction of its strip's half-width (``falsification_tol = EARLY_FALSIFICATION - 1``): the
+#: experiment's disturbance is half the half-width, so the true parameter is never falsified.
+EARLY_FALSIFICATION = 0.75
 #: Largest relative change of the strips' half-widths in a perturbed trial.
 BOUND_PERTURBATION = 1e-9
 #: Payload mass factor of a perturbed trial, uniform in this range.
@@ -283,7 +287,7 @@ def _unfalsified(arm, dbar, lo, up, estimator, **kw):
 
 
 def payload_directions(arm):
-    """How a payload on the last body moves the base parameters: one column per inertial parameter of the payload.
+    r"""How a payload on the last body moves the base parameters: one column per inertial parameter of the payload.
 
     A rigid payload adds its inertial parameters :math:`\pi` to the last
     body's, and the base parameters are linear in the bodies' parameters, so
@@ -315,7 +319,7 @@ def payload_directions(arm):
 
 
 def payload_covariance(arm, mass, reach=None, across=None):
-    """A prior covariance of the base parameters shaped like a payload on the last body.
+    r"""A prior covariance of the base parameters shaped like a payload on the last body.
 
     .. math::
 
@@ -421,6 +425,9 @@ def robot_controllers(arm, scenario, names=None, prior=None, bound_scale=1.0):
         "rls": lambda: _unfalsified(arm, dbar, lo, up, rls(), **kw),
         "lp-rls": lambda: _unfalsified(arm, dbar, lo, up, PolytopeEstimator(Box(lo, up), on_inconsistent="status"),
                                        centre="nearest", reference=rls(), **kw),
+        "lp-rls-early": lambda: _unfalsified(
+            arm, dbar, lo, up, PolytopeEstimator(Box(lo, up), on_inconsistent="status"), centre="nearest",
+            reference=rls(), falsification_tol=EARLY_FALSIFICATION - 1.0, **kw),
         "kalman": lambda: _unfalsified(arm, dbar, lo, up, kalman(), **kw),
         "lp-kalman": lambda: _unfalsified(arm, dbar, lo, up,
                                           PolytopeEstimator(Box(lo, up), on_inconsistent="status"),

@@ -230,7 +230,7 @@ def _one_error_line(capsys, args):
     (["robot", "r2d2"], "invalid choice"),
     (["robot", "--trials", "0"], "--trials"),
     (["robot", "--trials", "1.5"], "--trials"),
-    (["robot", "--controllers", "ellipsoid,kalman"], "unknown controller 'kalman'"),
+    (["robot", "--controllers", "ellipsoid,kalmann"], "unknown controller 'kalmann'"),
     (["robot", "--controllers", ","], "--controllers"),
     (["robot", "--t-final", "0"], "--t-final"),
     (["robot", "--slow-t-final", "inf"], "--slow-t-final"),
@@ -465,14 +465,17 @@ def test_robot_two_link_multi_trial_run(tmp_path, capsys):
 
     out = tmp_path / "two"
     assert main(["robot", "two-link", "--trials", "3", "--t-final", "1.2", "--interval", "0.4",
-                 "--controllers", "ellipsoid,parallelotope,exact-polytope,true-parameter,parallelotope-payload-drift",
-                 "--workers", "1", "--no-progress", "--no-figures", "--out", str(out)]) == 0
+                 "--controllers", "ellipsoid,parallelotope,exact-polytope,lp-rls,true-parameter,"
+                 "parallelotope-payload-drift", "--workers", "1", "--no-progress", "--no-figures", "--out", str(out)]) == 0
     m = json.loads((out / "robot_metrics.json").read_text())
     assert (out / "robot_table.md").read_text() == render_table(m)
     assert "median [min, max]" in capsys.readouterr().out
     runs = m["switch"]["runs"]
-    assert [r["controller"] for r in runs] == [c for c in ("ellipsoid", "parallelotope", "exact-polytope",
+    assert [r["controller"] for r in runs] == [c for c in ("ellipsoid", "parallelotope", "exact-polytope", "lp-rls",
                                                            "true-parameter") for _ in range(3)]
+    lp_rls = [r for r in runs if r["controller"] == "lp-rls"]
+    assert all(r["stable"] and r["tracks"] and r["compute_s"] > 0 for r in lp_rls)
+    assert "(all of them)" in m["switch"]["compute_kind"]["lp-rls"]
     for name, summ in m["switch"]["summary"].items():
         rms = [r["rms_after_mrad"] for r in runs if r["controller"] == name]
         assert summ["runs"] == 3 and summ["rms_after_mrad"]["median"] == pytest.approx(float(np.median(rms)))

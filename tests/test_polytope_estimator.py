@@ -774,3 +774,53 @@ def test_predict_moves_every_row_by_its_support_clipped_to_the_grown_box_and_kee
     lo2, up2 = est.interval_hull()
     assert (lo2 <= lower - delta + 1e-9).all() and (up2 >= upper + delta - 1e-9).all()
     assert (lo2 >= lower - delta - 1e-9).all() and (up2 <= upper + delta + 1e-9).all()
+
+
+def _l1_projection_oracle(A, b, lower, upper, ref):
+    """min ||x - ref||_1 over {A x <= b, lower <= x <= upper}: HiGHS on (x, t), the naive LP."""
+    from scipy.optimize import linprog
+
+    n = ref.shape[0]
+    I = np.eye(n)
+    A_ub = np.block([[A, np.zeros((A.shape[0], n))], [I, -I], [-I, -I]])
+    b_ub = np.r_[b, ref, -ref]
+    res = linprog(np.r_[np.zeros(n), np.ones(n)], A_ub=A_ub, b_ub=b_ub,
+                  bounds=[(lo, hi) for lo, hi in zip(lower, upper)] + [(0, None)] * n, method="highs")
+    assert res.status == 0
+    return res.x[:n], float(res.fun)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_nearest_point_is_the_l1_projection(seed):
+    """nearest_point: the reference itself when the strips hold it (no LP), else a point of the set at the
+    L1 distance of the naive projection LP (the optimum may not be unique, its value is)."""
+    rng = np.random.default_rng(seed)
+    n, m = 5, 12
+    theta = rng.normal(size=n)
+    est = PolytopeEstimator(Box(-5 * np.ones(n), 5 * np.ones(n)), on_inconsistent="status")
+    Phi = rng.normal(size=(m, n))
+    y = Phi @ theta + rng.uniform(-0.5, 0.5, m)
+    est.update_batch(Phi, y, 0.5)
+    inside = est.nearest_point(theta)
+    assert np.array_equal(inside, theta) and est.last_solve["status"] == "inside"
+    assert est.last_solve["n_lps"] == 0
+    for _ in range(3):
+        ref = theta + rng.normal(scale=2.0, size=n)
+        x = est.nearest_point(ref)
+        assert est.contains(x, tol=1e-7)
+        A, b = est.A, est.b
+        _, dist = _l1_projection_oracle(A, b, -5 * np.ones(n), 5 * np.ones(n), ref)
+        assert np.abs(x - ref).sum() == pytest.approx(dist, rel=1e-6, abs=1e-9)
+        c, _ = est.chebyshev_center(reference=ref)
+        assert np.abs(x - ref).sum() <= np.abs(c - ref).sum() + 1e-9
+
+
+def test_nearest_point_validates_and_reports_an_empty_set():
+    est = PolytopeEstimator(Box(-np.ones(2), np.ones(2)), on_inconsistent="status")
+    with pytest.raises(ValueError, match="reference"):
+        est.nearest_point([0.0, np.nan])
+    with pytest.raises(ValueError, match="reference"):
+        est.nearest_point([0.0, 0.0, 0.0])
+    assert np.array_equal(est.nearest_point([0.5, -0.5]), [0.5, -0.5])
+    x = est.nearest_point([3.0, 0.25])  # outside the prior box: its nearest point
+    assert x == pytest.approx([1.0, 0.25], abs=1e-9)

@@ -111,15 +111,18 @@ def test_robot_command_multi_trial_run_on_the_ur5(tmp_path):
 
     out = tmp_path / "robot"
     assert main(["robot", "ur5", "--out", str(out), "--trials", "2", "--t-final", "0.6", "--slow-t-final", "0.52",
-                 "--controllers", "parallelotope,validated,true-parameter,parallelotope-payload-drift",
+                 "--controllers", "parallelotope,validated,lp-rls,true-parameter,parallelotope-payload-drift",
                  "--payload", "4", "--prior", "1,0.5", "--seed", "3", "--workers", "1", "--no-progress"]) == 0
     m = json.loads((out / "robot_metrics.json").read_text())
     assert m["n_params"] == 36 and m["trials"] == 2 and m["seed"] == 3 and m["prior"] == [1.0, 0.5]
     assert (out / "robot_table.md").read_text() == render_table(m)
     runs = m["switch"]["runs"]
-    assert [r["controller"] for r in runs] == ["parallelotope"] * 2 + ["validated"] * 2 + ["true-parameter"] * 2
+    assert [r["controller"] for r in runs] == (["parallelotope"] * 2 + ["validated"] * 2 + ["lp-rls"] * 2
+                                               + ["true-parameter"] * 2)
     assert all(r["stable"] and r["empty_set_samples"] == 0 for r in runs)
     assert {r["t_final"] for r in runs if r["controller"] == "validated"} == {0.52}  # the slow ones are shorter
+    assert {r["t_final"] for r in runs if r["controller"] == "lp-rls"} == {0.6}  # lp-rls is not a slow one
+    assert all(r["tracks"] for r in runs if r["controller"] == "lp-rls")
     assert runs[1]["perturbation"]["payload"] != 4.0 and runs[0]["perturbation"]["payload"] == 4.0
     par = m["switch"]["summary"]["parallelotope"]
     assert par["real_time_factor"]["median"] > 0 and par["falsifications"]["min"] > 0
@@ -189,3 +192,68 @@ def test_docs_tables_are_the_commands_output(robot, n_params):
         for prof in ("switch", "ramp"):
             if m.get(prof):  # the medians are those of the per-run numbers kept in the JSON
                 assert summarize(m[prof]["runs"]) == m[prof]["summary"]
+
+
+@needs_examples
+def test_payload_directions_span_the_payload_and_shape_the_prior(ur5):
+    """theta(payload) = theta_0 + G pi exactly, and the payload-shaped covariance is large only along G."""
+    from setmembership.robot import payload_covariance, payload_directions
+
+    G = payload_directions(ur5)
+    assert G.shape == (36, 10) and np.linalg.matrix_rank(G) == 10
+    com = np.array([0.01, -0.02, 0.05])
+    pi = 4.0 * np.r_[1.0, com, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    pi[4:] = 4.0 * np.array([com[1] ** 2 + com[2] ** 2, -com[0] * com[1], com[0] ** 2 + com[2] ** 2,
+                             -com[0] * com[2], -com[1] * com[2], com[0] ** 2 + com[1] ** 2])
+    d = ur5.payload_theta(4.0, com) - ur5.payload_theta(0.0)
+    np.testing.assert_allclose(G @ pi, d, atol=1e-12)
+    P = payload_covariance(ur5, 10.0, reach=0.1, across=1e-3)
+    ev = np.linalg.eigvalsh(P)
+    assert ev[:26] == pytest.approx(1e-6, rel=1e-6) and ev[-1] > 10.0  # 26 = 36 - 10 directions at across^2
+    for bad in (dict(mass=0.0), dict(mass=1.0, reach=-1.0), dict(mass=1.0, across=np.nan)):
+        with pytest.raises(ValueError, match="positive"):
+            payload_covariance(ur5, **bad)
+
+
+def test_payload_directions_of_the_two_link_arm():
+    from setmembership.plants.two_link import TwoLinkArm
+    from setmembership.robot import payload_directions
+
+    arm = TwoLinkArm()
+    G = payload_directions(arm)
+    np.testing.assert_allclose(G @ [18.0, 2.0], arm.payload_theta(20.0, 2.25) - arm.payload_theta(2.0, 0.25),
+                               atol=1e-12)
+
+
+@needs_examples
+def test_lp_rls_puts_only_unfalsified_points_in_the_loop(ur5):
+    """lp-rls: every parameter that enters the loop meets every strip since the last reset (the set's
+    guarantee), although it is the least-squares estimate whenever that one does; no empty set."""
+    from setmembership.robot import robot_controllers, robot_scenario
+
+    sc = robot_scenario(ur5, t_final=0.7)
+    ctl = robot_controllers(ur5, sc, ["lp-rls"])["lp-rls"]
+    res = simulate(sc, ctl)
+    assert res.stable and res.inconsistent_times.size == 0
+    assert res.segments()[1]["falsifications"] > 0
+    ts = sc.sample_time
+    resets = [0] + [int(round(t / ts)) for t in res.reset_times]
+    entered = np.flatnonzero(np.any(res.theta[1:] != res.theta[:-1], axis=1)) + 1
+    assert entered.size > 0
+    statuses = [c["method"] for c in ctl.centre_costs]
+    assert set(statuses) == {"nearest"}
+    for k in entered:
+        start = max(r for r in resets if r <= k - 1)
+        Phi = np.stack([ur5.regressor(res.q[j], res.qd[j], res.qdd[j]) for j in range(start, k)])
+        r = res.torque_data[start:k] - np.einsum("kij,j->ki", Phi, res.theta[k])
+        assert (np.abs(r) <= ctl.dbar * (1 + 1e-7) + 1e-9).all(), k
+    assert np.abs(res.error[500:]).max() < 0.05
+
+
+def test_nearest_centre_needs_a_polytope():
+    from setmembership.plants.two_link import TwoLinkArm
+
+    arm = TwoLinkArm()
+    lo, up = arm.physical_prior_box()
+    with pytest.raises(ValueError, match="nearest_point"):
+        UnfalsifiedController(EllipsoidEstimator.from_box(lo, up), centre="nearest")
