@@ -98,9 +98,9 @@ CONTROLLERS = ("ellipsoid", "parallelotope", "parallelotope-chebyshev", "exact-p
                "lp-rls", "lp-rls-early", "lp-kalman", "rls", "kalman", "true-parameter")
 #: Run by default (real-time capable; ``"exact-polytope"`` is added for at most 16 parameters).
 #: (The interval-hull midpoint of a parallelotope is its centre: the set is centrally symmetric.)
-DEFAULT_CONTROLLERS = ("ellipsoid", "parallelotope", "true-parameter")
+DEFAULT_CONTROLLERS = ("ellipsoid", "parallelotope", "lp-rls", "true-parameter")
 #: The controllers whose LPs grow with the data: simulated over ``slow_t_final``.
-SLOW_CONTROLLERS = ("validated", "lp", "lp-ellipsoid")
+SLOW_CONTROLLERS = ("validated", "lp", "lp-ellipsoid", "lp-kalman")
 #: The controllers of the slowly varying payload experiment.
 PAYLOAD_CONTROLLERS = ("ellipsoid-drift", "ellipsoid-auto-reset", "parallelotope-payload-drift",
                        "parallelotope-auto-reset", "true-parameter")
