@@ -23,11 +23,22 @@ the point of the unfalsified set that enters the loop after a falsification:
   towards the parameter in the loop (the paper);
 * ``"lp-ellipsoid"``: the same LP, ties broken towards the centre of an
   ellipsoid fed the same strips;
+* ``"lp-rls"``: the point of the exact set (all strips since the reset)
+  nearest in L1 to a least-squares estimate whose prior is shaped like a
+  payload on the last body (:func:`payload_covariance`), restarted at every
+  reset from the parameter in the loop: the estimate itself whenever the strips
+  hold it (``centre="nearest"``; the default point for the robots);
+* ``"lp-rls-early"``: the same, falsified when a residual exceeds
+  :data:`EARLY_FALSIFICATION` of its half-width;
+* ``"lp-kalman"``: the nearest point to a least-squares estimate with the
+  box's prior;
+* ``"rls"``, ``"kalman"``: those two estimates themselves in the loop (no set);
 * ``"true-parameter"``: computed torque with the true parameter of every
   sample (the floor).
 
-The LP-based ones (``"validated"``, ``"lp"``, ``"lp-ellipsoid"``) solve LPs that
-grow with the strips since the last reset; they run over ``slow_t_final``.
+The LP-based ones (``"validated"``, ``"lp"``, ``"lp-ellipsoid"``, ``"lp-kalman"``)
+solve LPs that grow with the strips since the last reset; they run over
+``slow_t_final`` (``"lp-rls"`` rarely solves one: its estimate is mostly inside the set).
 
 **Perturbed trials.** A closed loop with switching is chaotic: a change of the
 noise bound by 1e-9 moves the falsification times and, after a few switches,
