@@ -399,6 +399,7 @@ def robot_controllers(arm, scenario, names=None, prior=None, bound_scale=1.0):
     from .estimators.ellipsoid import EllipsoidEstimator
     from .estimators.exact_polytope import ExactPolytopeEstimator
     from .estimators.kalman import KalmanEstimator
+    from .estimators.least_squares import LeastSquaresEstimator
     from .estimators.parallelotope import ParallelotopeEstimator
     from .estimators.polytope import PolytopeEstimator
     from .estimators.validated import ValidatedEstimator
@@ -412,7 +413,7 @@ def robot_controllers(arm, scenario, names=None, prior=None, bound_scale=1.0):
     mean = 0.5 * (lo + up)  # the references restart at the parameter in the loop at every reset
 
     def rls():  # least squares with the payload-shaped prior (restarted at every reset)
-        return KalmanEstimator(mean, payload_covariance(arm, _payload_scale(arm)), rows_per_sample=arm.n_dof)
+        return LeastSquaresEstimator(mean, payload_covariance(arm, _payload_scale(arm)))
 
     def kalman():  # least squares with the prior of the box
         return KalmanEstimator.from_box(lo, up, rows_per_sample=arm.n_dof)

@@ -113,3 +113,41 @@ def test_every_set_estimator_takes_a_lower_upper_pair_and_the_same_batch_argumen
             est.update_batch(Phi, y, bounds=0.1)  # the earlier keyword still works
             with pytest.raises(TypeError):
                 est.update_batch(Phi, y, 0.1, bounds=0.1)
+
+
+def test_least_squares_is_the_kalman_filter_without_process_noise():
+    """Information form by batches = filterpy's Kalman filter row by row (Q = 0), to rounding."""
+    pytest.importorskip("filterpy")
+    from setmembership.estimators.kalman import KalmanEstimator
+    from setmembership.estimators.least_squares import LeastSquaresEstimator
+    from setmembership.status import Status
+
+    rng = np.random.default_rng(4)
+    n = 6
+    A = rng.normal(size=(n, n))
+    P0 = A @ A.T + 0.1 * np.eye(n)
+    mean = rng.normal(size=n)
+    ls, kf = LeastSquaresEstimator(mean, P0), KalmanEstimator(mean, P0)
+    Phi = rng.normal(size=(40, n))
+    Phi[3] = 0.0
+    y = Phi @ rng.normal(size=n) + rng.uniform(-0.1, 0.1, 40)
+    b = rng.uniform(0.1, 0.3, 40)
+    st = ls.update_batch(Phi[:25], y[:25], b[:25])
+    assert st[3] == int(Status.NO_INFORMATION) and (np.delete(st, 3) == int(Status.UPDATED)).all()
+    for i in range(25, 40):
+        assert ls.update(Phi[i], y[i], b[i]) == Status.UPDATED
+    kf.update_batch(Phi, y, b)
+    np.testing.assert_allclose(ls.center, kf.center, rtol=1e-9, atol=1e-10)
+    np.testing.assert_allclose(ls.covariance, kf.covariance, rtol=1e-7, atol=1e-12)
+    c = ls.copy()
+    ls.reset(center=np.zeros(n))
+    assert np.array_equal(ls.center, np.zeros(n)) and not np.array_equal(c.center, ls.center)
+    np.testing.assert_allclose(ls.covariance, P0, rtol=1e-9)
+    before = ls.information
+    for bad, match in (((Phi[:2, :3], y[:2], b[:2]), "Phi"), ((Phi[:2], y[:1], b[:2]), "y"),
+                       ((Phi[:2], y[:2], -b[:2]), "bound"), ((Phi[:2] * np.nan, y[:2], b[:2]), "Phi")):
+        with pytest.raises(ValueError, match=match):
+            ls.update_batch(*bad)
+    assert np.array_equal(ls.information, before)
+    with pytest.raises(ValueError, match="covariance"):
+        LeastSquaresEstimator(mean, -P0)

@@ -10,7 +10,9 @@
 * :class:`ValidatedEstimator` -- the ellipsoid every sample, its centre checked
   against the stored strips, the LP centre as the fallback;
 * :class:`KalmanEstimator` -- a random-walk Kalman filter with the same
-  interface, the certainty-equivalence baseline.
+  interface, the certainty-equivalence baseline;
+* :class:`LeastSquaresEstimator` -- recursive least squares in information form
+  (the Kalman filter without process noise, by batches).
 
 Every one satisfies the structural protocol :class:`Estimator`
 (:mod:`setmembership.estimators.base`, with :func:`prior_ball`).
@@ -20,9 +22,10 @@ from .base import CompiledEstimator, Estimator, prior_ball
 from .ellipsoid import METHODS, EllipsoidEstimator
 from .exact_polytope import ExactPolytopeEstimator
 from .kalman import KalmanEstimator
+from .least_squares import LeastSquaresEstimator
 from .parallelotope import ParallelotopeEstimator
 from .polytope import PolytopeEstimator
 from .validated import ValidatedEstimator
 
 __all__ = ["EllipsoidEstimator", "PolytopeEstimator", "ParallelotopeEstimator", "ExactPolytopeEstimator",
-           "ValidatedEstimator", "METHODS", "KalmanEstimator", "Estimator", "CompiledEstimator", "prior_ball"]
+           "ValidatedEstimator", "METHODS", "KalmanEstimator", "LeastSquaresEstimator", "Estimator", "CompiledEstimator", "prior_ball"]
