@@ -41,7 +41,7 @@ recursive set's centre             reference=EllipsoidEstimator(...)``    compan
 interval-hull midpoint             ``centre="minimax"``                   2n extents (parallelotope)
                                                                           or 2n LPs (polytope)
 the point of the set nearest (L1)  ``centre="nearest",                    a containment test; an LP
-to a companion's estimate          reference=KalmanEstimator(...)``       when the estimate is outside
+to a companion's estimate          reference=estimator``                  when the estimate is outside
 =================================  =====================================  ==========================
 
 ``centre="nearest"`` (estimators with ``nearest_point``: the all-strips
@@ -700,6 +700,12 @@ class UnfalsifiedController:
         self.state = sw.grow_switch_state(self.state, m)
         bounds = np.ascontiguousarray(np.resize(self.dbar, m))
         self._feed_companion(Phi, y, bounds)
+        if self.centre == "nearest" and not isinstance(self.reference, str) and m:
+            # the companion's new estimate, if the set holds it, spares the estimator the LP that
+            # decides whether the new strips empty the set (offer_witness checks it exactly)
+            offer = getattr(self.estimator, "offer_witness", None)
+            if offer is not None:
+                offer(self.reference.center)
         if getattr(self.estimator, "drift", None) is None or m == 0:
             statuses = self._feed_rows(Phi, y, bounds, times)
             if self.auto_reset:

@@ -654,8 +654,9 @@ class PolytopeEstimator(DriftOption):
         bound :math:`r \ge 0` instead of :math:`r \ge r^*(1 - \text{LP\_TIE\_RTOL})`,
         so every point of the set competes. A reference that satisfies every
         constraint in floating point is returned as it is, without an LP (the
-        common case for a good point estimate); otherwise the Chebyshev LP is
-        solved first (its optimum starts the tie-break, and decides emptiness).
+        common case for a good point estimate), and becomes the witness point
+        (:meth:`offer_witness`); otherwise the Chebyshev LP is solved first (its
+        optimum starts the tie-break, and decides emptiness).
 
         Parameters
         ----------
@@ -676,6 +677,7 @@ class PolytopeEstimator(DriftOption):
         t0 = time.perf_counter()
         if self._verifies(ref):
             self.last_solve = _record("nearest", t0, [], self._m, "inside")
+            self._witness = ref.copy()
             return ref.copy()
         x1, r1, res1, An, bn = self._cheb_lp()
         if r1 < -self._empty_tol(x1):
