@@ -5,14 +5,17 @@ Data flow, one sub-package or module per step::
     plants (rows phi, output y, bound) -> estimators (update) -> sets -> centre
         -> control (unfalsified controller) -> simulate (closed loop) -> plants
 
+The compiled engines are in ``kernels`` and ``lp``; the commands' jobs (the paper's
+reproduction, comparisons, robot trials, identification from a log) in ``experiments``.
+
 The numba kernels behind the ellipsoid estimators are in :mod:`setmembership.kernels`
 for use inside users' own jitted loops; tolerances are in :mod:`setmembership.config`.
 """
 
 from . import config, kernels
 from .estimators import (METHODS, EllipsoidEstimator, Estimator, ExactPolytopeEstimator, KalmanEstimator,
-                         ParallelotopeEstimator, PolytopeEstimator, PooledParallelotopeEstimator, ValidatedEstimator,
-                         prior_ball)
+                         LeastSquaresEstimator, ParallelotopeEstimator, PolytopeEstimator,
+                         PooledParallelotopeEstimator, ValidatedEstimator, prior_ball)
 from .sets import Box, Ellipsoid, Polytope
 from .status import INCONSISTENCY_POLICIES, InconsistentDataError, Status
 
@@ -30,6 +33,7 @@ __all__ = [
     "ValidatedEstimator",
     "METHODS",
     "KalmanEstimator",
+    "LeastSquaresEstimator",
     "Estimator",
     "prior_ball",
     "Ellipsoid",
