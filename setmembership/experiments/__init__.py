@@ -5,7 +5,7 @@ centre -> controller, and the closed loop); the modules here use it to answer
 questions and write reports, and :mod:`setmembership.cli` puts a command on
 each of them:
 
-* :mod:`~setmembership.experiments.paper` -- the seed paper's unfalsified
+* :mod:`~setmembership.experiments.paper` -- Tsao and Safonov's unfalsified
   adaptive control of the two-link arm, its runs and its claims as data
   (``setmembership reproduce``);
 * :mod:`~setmembership.experiments.compare` -- ellipsoid, parallelotope and
@@ -22,4 +22,4 @@ each of them:
   loop.
 """
 
-__all__ = ["paper", "compare", "robot", "identify", "output"]
+__all__ = []  # the jobs are modules: import them by name (setmembership.experiments.paper, ...)

@@ -186,6 +186,20 @@ def run_trials(executor, own, results, progress, submit):
 
     On an error or Ctrl-C an executor of our own (``own``) stops at once: the
     trials not started are cancelled and our running workers ended.
+
+    Parameters
+    ----------
+    executor : concurrent.futures.Executor
+        Where ``submit`` sends the trials.
+    own : bool
+        The executor was made for this call: shut it down at the end (at once,
+        with its workers ended, on an error or Ctrl-C).
+    results : list
+        One slot per trial, filled in place with each trial's result.
+    progress : callable or None
+        ``progress(done, total, label)`` after each finished trial.
+    submit : callable
+        ``submit(i)`` submits trial ``i`` and returns its future.
     """
     trials = len(results)
     try:
