@@ -806,11 +806,15 @@ def _ellipsoid_state(est, p):
 
 
 def _parallelotope_state(est, p):
-    """The in-loop view of the parallelotope ``est`` (shares its live state); ``None``: an inert placeholder."""
+    """The in-loop view of the parallelotope ``est`` (shares its live state); ``None`` for ``est=None``.
+
+    The loops take ``None`` for a run without the in-loop parallelotope: numba
+    prunes the ``par is None`` branches when it compiles them, so such a run
+    does not compile the parallelotope's step (:func:`_par_data_step` and its
+    kernels), which is a specialisation of its own.
+    """
     if est is None:
-        return _ParallelotopeState(state=np.zeros(pk.state_size(p)), prior=np.zeros(2 * p * p + 3 * p + 1),
-                                   inflation=0.0, drifting=False, kind=pk.DRIFT_BOX, delta=np.zeros(p),
-                                   W=np.zeros((p, p)), centre=np.zeros(p))
+        return None
     state, prior, inflation, drift = est.loop_state()
     kind, delta, W = (pk.DRIFT_BOX, np.zeros(p), np.zeros((p, p))) if drift is None else drift
     return _ParallelotopeState(state=state, prior=np.ascontiguousarray(prior), inflation=inflation,
@@ -986,7 +990,9 @@ def _restart_and_replay(k, row, ts, PHI, YD, dbar, c, ud, aux, work, drift, prio
     n_noinfo = 0
     phi = PHI[k]
     y = YD[k]
-    st = kernels.ud_update(c, ud, aux, phi[row], y[row], dbar[row], method, tighten, inflation, work)
+    # the strips as 'A'-layout views (x[::1]): the estimators' own specialisation of the kernels
+    # (the user's arrays, any strides), not a second one for C arrays (see _data_step)
+    st = kernels.ud_update(c, ud, aux, phi[row, ::1], y[row], dbar[row], method, tighten, inflation, work)
     status_row[row] = kernels.RESET if st != kernels.INCONSISTENT else kernels.INCONSISTENT
     if st != kernels.INCONSISTENT:
         n_upd += 1
@@ -995,7 +1001,7 @@ def _restart_and_replay(k, row, ts, PHI, YD, dbar, c, ud, aux, work, drift, prio
     for i in range(n):
         if i == row:
             continue
-        st = kernels.ud_update(c, ud, aux, phi[i], y[i], dbar[i], method, tighten, inflation, work)
+        st = kernels.ud_update(c, ud, aux, phi[i, ::1], y[i], dbar[i], method, tighten, inflation, work)
         status_row[i] = st
         if st == kernels.INCONSISTENT:
             sw.log_inconsistent(f, incons_log, t)
@@ -1007,14 +1013,15 @@ def _restart_and_replay(k, row, ts, PHI, YD, dbar, c, ud, aux, work, drift, prio
     # True, but not a compile-time constant: literal arguments would compile the rows kernels a second
     # time (a Literal[bool] specialisation) beside the estimators' own
     yes = stats.shape[0] >= 0
+    zero = k - k  # the same for the drift phase (an int64, as the estimator passes it)
     j = k - 1
     while j >= 0 and j >= k - replay_k and sw.replay_allowed(f, j * ts):
         if drifting:
-            stop = kernels.ud_update_rows_drift(c, ud, aux, PHI[j], YD[j], dbar, drift, n, 0, method, tighten,
-                                                inflation, yes, yes, stats, work)
+            stop = kernels.ud_update_rows_drift(c, ud, aux, PHI[j][::1], YD[j][::1], dbar[::1], drift, n, zero,
+                                                method, tighten, inflation, yes, yes, stats, work)
         else:
-            stop = kernels.ud_update_rows(c, ud, aux, PHI[j], YD[j], dbar, method, tighten, inflation, yes, yes,
-                                          stats, work)
+            stop = kernels.ud_update_rows(c, ud, aux, PHI[j][::1], YD[j][::1], dbar[::1], method, tighten,
+                                          inflation, yes, yes, stats, work)
         if stop >= 0:
             break
         for i in range(n):
@@ -1098,7 +1105,9 @@ def _data_step(k, ts, PHI, YD, opts, dbar, clip_lo, clip_hi, fallback, ell_c, el
         # the drift step of a drifting parameter (an estimator with a drift option); nothing for zero drift
         kernels.ud_predict_box(ell_ud, ell_drift, method, inflation, ell_work)
         for i in range(phi.shape[0]):
-            st = kernels.ud_update(ell_c, ell_ud, ell_aux, phi[i], y[i], dbar[i], method, tighten, inflation,
+            # phi[i, ::1]: an 'A'-layout view, the layout of the estimators' entry points (which take
+            # the user's arrays with any strides), so that the kernel is compiled once for both
+            st = kernels.ud_update(ell_c, ell_ud, ell_aux, phi[i, ::1], y[i], dbar[i], method, tighten, inflation,
                                    ell_work)
             if st == kernels.INCONSISTENT:
                 empty_now = True
@@ -1203,9 +1212,13 @@ def _par_data_step(k, ts, PHI, YD, opts, dbar, clip_lo, clip_hi, fallback, par_s
 @numba.njit(cache=True)
 def _begin_sample_py(k, sc, ctrl, ell, par, sws, ls):
     """:func:`_begin_sample` on the bundles (for the loop with Python around the dynamics)."""
+    if par is None:  # pruned at compile time, as in _run_kernel
+        par_state = par_prior = ell.work[:0]
+    else:
+        par_state, par_prior = par.state, par.prior
     return _begin_sample(k, k * sc.ts, ctrl.mode, sc.switch_k, ls.segment, ctrl.reset_k, ls.next_reset,
                          ctrl.recentre, ctrl.clip_lo, ctrl.clip_hi, ell.c, ell.ud, ell.aux, ell.prior_c,
-                         ell.prior_ud, par.state, par.prior, sws.theta, sws.pending_theta, sws.flags[0],
+                         ell.prior_ud, par_state, par_prior, sws.theta, sws.pending_theta, sws.flags[0],
                          sws.reset_log)
 
 
@@ -1219,7 +1232,7 @@ def _step_options(ctrl, ell):
 @numba.njit(cache=True)
 def _data_step_py(k, PHI, YD, sc, ctrl, ell, par, sws, status_row, flops_rec):
     """:func:`_data_step` (:func:`_par_data_step`) on the bundles (for the loop with Python around the dynamics)."""
-    if ctrl.mode == _MODE_PARALLELOTOPE:
+    if par is not None:  # parallelotope mode (pruned at compile time otherwise, as in _run_kernel)
         return _par_data_step(k, sc.ts, PHI, YD, _step_options(ctrl, ell), ctrl.dbar, ctrl.clip_lo, ctrl.clip_hi,
                               ctrl.fallback_theta, par.state, par.inflation, par.drifting, par.kind, par.delta,
                               par.W, par.centre, sws.theta, sws.pending_theta, sws.flags[0], sws.fals_log,
@@ -1376,8 +1389,12 @@ def _run_kernel(k, sc, ctrl, ell, par, sws, ls, rec):
     ell_c, ell_ud, ell_aux, ell_work, prior_c, prior_ud = ell.c, ell.ud, ell.aux, ell.work, ell.prior_c, \
         ell.prior_ud
     ell_drift = ell.drift
-    par_state, par_prior, par_infl, par_drifting = par.state, par.prior, par.inflation, par.drifting
-    par_kind, par_delta, par_W, par_centre = par.kind, par.delta, par.W, par.centre
+    # par is None (a run without the in-loop parallelotope) is a compile-time fact: numba prunes
+    # the other branch, and such a specialisation compiles nothing of the parallelotope's step
+    if par is None:
+        par_state = par_prior = ell_work[:0]
+    else:
+        par_state, par_prior = par.state, par.prior
     theta, pending_theta, f = sws.theta, sws.pending_theta, sws.flags[0]
     fals_log, incons_log, reset_log, centre_log = sws.fals_log, sws.incons_log, sws.reset_log, sws.centre_log
     next_reset = ls.next_reset
@@ -1486,10 +1503,11 @@ def _run_kernel(k, sc, ctrl, ell, par, sws, ls, rec):
                                    incons_log, centre_log, ST[k], FLOPS)
             FALS[k] = fals
         elif parallelotope:
-            fals, act = _par_data_step(k, ts, PHI, YD, opts, dbar, clip_lo, clip_hi, fallback, par_state, par_infl,
-                                       par_drifting, par_kind, par_delta, par_W, par_centre, theta, pending_theta,
-                                       f, fals_log, incons_log, centre_log, ST[k], FLOPS)
-            FALS[k] = fals
+            if par is not None:
+                fals, act = _par_data_step(k, ts, PHI, YD, opts, dbar, clip_lo, clip_hi, fallback, par.state,
+                                           par.inflation, par.drifting, par.kind, par.delta, par.W, par.centre,
+                                           theta, pending_theta, f, fals_log, incons_log, centre_log, ST[k], FLOPS)
+                FALS[k] = fals
         if mode == _MODE_SLOTINE_LI:
             for j in range(p):
                 theta[j] += ts * thdot[j]

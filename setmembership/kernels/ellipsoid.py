@@ -151,7 +151,7 @@ def workspace(n):
     return np.zeros(workspace_size(int(n)), dtype=np.float64)
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@numba.njit(cache=True, error_model="numpy")
 def tighten_strip(eps, bound, sqrt_g):
     """Clip a strip to the ellipsoid's own extent along ``phi``.
 
@@ -195,7 +195,7 @@ def tighten_strip(eps, bound, sqrt_g):
     return mid, half, False
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always")
+@numba.njit(cache=True, error_model="numpy")
 def min_volume_weight(n, g, e):
     """Fogel-Huang weight minimising the volume of the updated ellipsoid.
 
@@ -511,7 +511,7 @@ def _shape_times_phi(ud, v, out):
     return s2
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always", _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def ud_apply_weight(center, ud, work, g_abs, eps, bound, rho, inflation):
     """Apply one member of the Fogel-Huang family to the factored ellipsoid, in place.
 
@@ -569,7 +569,7 @@ def ud_apply_weight(center, ud, work, g_abs, eps, bound, rho, inflation):
     return _bierman_step(center, ud, work, g_abs, eps, rho, rho / (bound * bound), inflation)
 
 
-@numba.njit(cache=True, error_model="numpy", inline="always", _nrt=False)
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def _interval_step(center, ud, work, g_abs, eps, bound, inflation):
     # n == 1: the exact interval c + (eps +- bound) / phi, rounded outward. Its half-width
     # covers the rounding of the (tightened) strip's ends, 4u (|eps| + bound + sqrt G) in
