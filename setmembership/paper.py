@@ -40,6 +40,8 @@ Timing. Before any run is timed, each kind of run is simulated for
 :data:`WARM_UP_T_FINAL` s (:func:`warm_up`), in this process and in each
 worker process, so that numba compilation (or loading compiled code from the
 cache) and lazy imports are charged to the warm-up, not to the first run.
+On a cold cache, with more than one worker, a helper process compiles the
+exact polytope's runs beside this process (:func:`_warm_up_shared`).
 
 Budget. The LP runs dominate the cost (a few seconds each); they run on a
 process pool (``workers``) after the cheap runs have compiled the numba
@@ -329,6 +331,84 @@ def warm_up(kinds):
                  "t_final": WARM_UP_T_FINAL, "switch_times": kind[2] if len(kind) > 2 else "known",
                  "scenario": kind[3] if len(kind) > 3 else "paper", "auto_reset": kind[4] if len(kind) > 4 else None})
         _WARM.add(kind)
+    return time.perf_counter() - t0
+
+
+#: Estimators whose runs a helper process compiles on a cold cache, beside this one
+#: (:func:`_warm_up_shared`): the exact polytope's vertex kernels, the largest group of
+#: compiled code that no other run needs.
+_HELPER_ESTIMATORS = ("exact",)
+
+
+def _compiles(fn):
+    """``fn()``, and whether numba compiled anything meanwhile (it announces only cache misses)."""
+    try:
+        from numba.core import event
+    except ImportError:  # pragma: no cover - numba without the event API: nothing is shared out
+        return fn(), False
+    seen = []
+
+    class _Listener(event.Listener):
+        def on_start(self, ev):
+            seen.append(True)
+
+        def on_end(self, ev):
+            pass
+
+    listener = _Listener()
+    event.register("numba:compile", listener)
+    try:
+        out = fn()
+    finally:
+        event.unregister("numba:compile", listener)
+    return out, bool(seen)
+
+
+def _compile_helper(kinds):
+    """Helper process of :func:`_warm_up_shared`: compile ``kinds`` into numba's on-disk cache."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's (it ends this process)
+    warm_up(kinds)
+
+
+def _warm_up_shared(kinds, workers):
+    """:func:`warm_up` of ``kinds`` in this process; on a cold cache, with ``workers > 1``, the
+    compilation of the :data:`_HELPER_ESTIMATORS` runs is shared out to a helper process.
+
+    The first kind is warmed up here alone: it compiles the closed loop that every
+    kind uses. If that compiled anything (the cache is cold), a forked helper process
+    (it inherits the compiled loop) warms up the helper's kinds, which writes their
+    compiled code to numba's on-disk cache, while this process warms up the others;
+    then this process warms up the helper's kinds too, from the cache (or compiling
+    what the helper could not cache). On a warm cache, or without ``fork``, this is
+    :func:`warm_up`. The runs and their results are the same either way; only the
+    compilation is spread over two cores.
+
+    Returns the seconds spent, as :func:`warm_up`.
+    """
+    import multiprocessing
+
+    t0 = time.perf_counter()
+    kinds = list(kinds)
+    mine = [k for k in kinds if k[1] not in _HELPER_ESTIMATORS]
+    theirs = [k for k in kinds if k[1] in _HELPER_ESTIMATORS and tuple(k) not in _WARM]
+    if workers < 2 or not mine or not theirs or "fork" not in multiprocessing.get_all_start_methods():
+        return warm_up(kinds)
+    _, cold = _compiles(lambda: warm_up(mine[:1]))
+    helper = None
+    if cold:
+        helper = multiprocessing.get_context("fork").Process(target=_compile_helper, args=(theirs,), daemon=True)
+        helper.start()
+    try:
+        warm_up(mine)
+        if helper is not None:
+            helper.join()
+    finally:
+        if helper is not None and helper.is_alive():  # an error or Ctrl-C here: the helper ends too
+            helper.terminate()
+            helper.join()
+    warm_up(theirs)
     return time.perf_counter() - t0
 
 
@@ -1415,7 +1495,8 @@ def _reproduce_into(tmp, t_start, quick, progress, workers, figures):
     light = [i for i, s in enumerate(specs) if not s["heavy"]]
     heavy = [i for i, s in enumerate(specs) if s["heavy"]]
     # every kind, in this process: forked workers inherit the compiled code, others find it in the cache
-    warm_s = warm_up(dict.fromkeys(_kind(s) for s in specs))
+    # (on a cold cache, a helper process compiles part of it beside this one)
+    warm_s = _warm_up_shared(dict.fromkeys(_kind(s) for s in specs), workers)
     if progress is not None:
         progress(0.0, total, "simulating")  # the rate (and ETA) counts from here
     for i in light:

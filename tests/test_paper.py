@@ -320,3 +320,50 @@ def test_claims_are_data_one_rule_each():
     claims = [rule(runs) for rule in paper.CLAIM_RULES]
     assert paper.evaluate_claims(runs) == [c.as_dict() for c in claims if c is not None]
     assert all(isinstance(c, paper.Claim) and c.verdict in verdicts for c in claims if c is not None)
+
+
+def _fake_warm_up(log, compile_first):
+    """A stand-in for paper.warm_up: logs (pid, estimator) per kind; the first call compiles a
+    fresh numba function when ``compile_first`` (a cold cache, as numba announces it)."""
+    import numba
+
+    state = {"first": True}
+
+    def fake(kinds):
+        if state["first"] and compile_first:
+            numba.njit(lambda x: x + 1)(1)  # a cache miss: numba's compile event
+        state["first"] = False
+        with open(log, "a") as fh:
+            for k in kinds:
+                fh.write(f"{os.getpid()} {k[1]}\n")
+        return 0.0
+
+    return fake
+
+
+@pytest.mark.parametrize("cold", [True, False])
+def test_warm_up_shared_compiles_the_exact_runs_in_a_helper_only_on_a_cold_cache(tmp_path, monkeypatch, cold):
+    log = tmp_path / "log"
+    monkeypatch.setattr(paper, "warm_up", _fake_warm_up(log, cold))
+    kinds = [paper._kind(s) for s in paper.run_specs()]
+    kinds = list(dict.fromkeys(kinds))
+    assert paper._warm_up_shared(kinds, workers=2) >= 0.0
+    rows = [line.split() for line in log.read_text().splitlines()]
+    me = str(os.getpid())
+    here = [est for pid, est in rows if pid == me]
+    there = [est for pid, est in rows if pid != me]
+    # every kind is warmed up in this process (forked workers inherit it), the exact runs last
+    assert sorted(here) == sorted(["None" if k[1] is None else k[1] for k in kinds] + here[:1])
+    assert here[-1] == "exact"
+    # the helper process (cold cache only) warmed up the exact runs and nothing else
+    assert there == (["exact"] * sum(k[1] == "exact" for k in kinds) if cold else [])
+
+
+def test_warm_up_shared_with_one_worker_is_warm_up(tmp_path, monkeypatch):
+    log = tmp_path / "log"
+    monkeypatch.setattr(paper, "warm_up", _fake_warm_up(log, True))
+    kinds = list(dict.fromkeys(paper._kind(s) for s in paper.run_specs()))
+    paper._warm_up_shared(kinds, workers=1)
+    rows = [line.split() for line in log.read_text().splitlines()]
+    assert {pid for pid, _ in rows} == {str(os.getpid())}
+    assert [est for _, est in rows] == ["None" if k[1] is None else k[1] for k in kinds]

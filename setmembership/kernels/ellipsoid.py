@@ -881,7 +881,9 @@ def ud_update(center, ud, aux, phi, y, bound, method, tighten, inflation, work):
     if not rho > 0.0:
         return NO_INFORMATION
     if rho == math.inf:
-        s2 = ud_apply_weight(center, ud, work, g_abs, eps, bnd, rho, inflation)  # n == 1: the interval
+        # n == 1: the interval, as ud_apply_weight does it (its step, called directly: ud_apply_weight
+        # inlines Bierman's step too, which would be compiled a second time for this branch)
+        s2 = _interval_step(center, ud, work, g_abs, eps, bnd, inflation) if n == 1 else -1.0
     else:
         s2 = _bierman_step(center, ud, work, g_abs, eps, rho, rho * inv_b * inv_b, inflation)
     if not s2 > 0.0:
