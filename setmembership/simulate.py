@@ -1394,7 +1394,8 @@ def _run_kernel(k, sc, ctrl, ell, par, sws, ls, rec):
     if par is None:
         par_state = par_prior = ell_work[:0]
     else:
-        par_state, par_prior = par.state, par.prior
+        par_state, par_prior, par_infl, par_drifting = par.state, par.prior, par.inflation, par.drifting
+        par_kind, par_delta, par_W, par_centre = par.kind, par.delta, par.W, par.centre
     theta, pending_theta, f = sws.theta, sws.pending_theta, sws.flags[0]
     fals_log, incons_log, reset_log, centre_log = sws.fals_log, sws.incons_log, sws.reset_log, sws.centre_log
     next_reset = ls.next_reset
@@ -1504,9 +1505,9 @@ def _run_kernel(k, sc, ctrl, ell, par, sws, ls, rec):
             FALS[k] = fals
         elif parallelotope:
             if par is not None:
-                fals, act = _par_data_step(k, ts, PHI, YD, opts, dbar, clip_lo, clip_hi, fallback, par.state,
-                                           par.inflation, par.drifting, par.kind, par.delta, par.W, par.centre,
-                                           theta, pending_theta, f, fals_log, incons_log, centre_log, ST[k], FLOPS)
+                fals, act = _par_data_step(k, ts, PHI, YD, opts, dbar, clip_lo, clip_hi, fallback, par_state,
+                                           par_infl, par_drifting, par_kind, par_delta, par_W, par_centre, theta,
+                                           pending_theta, f, fals_log, incons_log, centre_log, ST[k], FLOPS)
                 FALS[k] = fals
         if mode == _MODE_SLOTINE_LI:
             for j in range(p):
