@@ -151,7 +151,7 @@ def workspace(n):
     return np.zeros(workspace_size(int(n)), dtype=np.float64)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def tighten_strip(eps, bound, sqrt_g):
     """Clip a strip to the ellipsoid's own extent along ``phi``.
 
@@ -195,7 +195,7 @@ def tighten_strip(eps, bound, sqrt_g):
     return mid, half, False
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", inline="always")
 def min_volume_weight(n, g, e):
     """Fogel-Huang weight minimising the volume of the updated ellipsoid.
 
