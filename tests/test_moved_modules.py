@@ -9,7 +9,10 @@ import pytest
 MOVED = [("setmembership._small_lp", "setmembership.lp.dense"),
          ("setmembership._scipy", "setmembership.lp.highs"),
          ("setmembership._parallelotope_kernels", "setmembership.kernels.parallelotope"),
-         ("setmembership._vertex_kernels", "setmembership.kernels.vertex")]
+         ("setmembership._vertex_kernels", "setmembership.kernels.vertex"),
+         ("setmembership.paper", "setmembership.experiments.paper"),
+         ("setmembership.robot", "setmembership.experiments.robot"),
+         ("setmembership.compare", "setmembership.experiments.compare")]
 
 
 @pytest.mark.parametrize("old, new", MOVED)
