@@ -36,10 +36,16 @@ _PARAM_SECTIONS = {"Parameters", "Other Parameters", "Attributes", "Keyword Argu
 _LITERAL = re.compile(r"``(.+?)``|:math:`(.+?)`|`([^`]+?)`", re.S)
 
 
+#: Former module paths that are now deprecated aliases of moved modules.
+_ALIASES = {"setmembership.paper", "setmembership.robot", "setmembership.compare"}
+
+
 def _public_modules():
     names = [PACKAGE]
     for info in pkgutil.walk_packages(setmembership.__path__, PACKAGE + "."):
         if any(part.startswith("_") for part in info.name.split(".")):
+            continue
+        if info.name in _ALIASES:  # a former path: the module it names is checked under its own name
             continue
         names.append(info.name)
     return sorted(names)
