@@ -124,7 +124,7 @@ def test_quick_metrics_have_units(quick_run):
 def test_quick_report_has_claims_table(quick_run):
     _, out = quick_run
     text = (out / "report.md").read_text()
-    assert "| Claim of the paper | Paper | Measured here | Verdict | Why |" in text
+    assert "| Claim of the paper | Paper | Measured here | Verdict | Over the draws | Why |" in text
     for claim in ("Fig. 4", "Fig. 5", "Fig. 6", "Slotine-Li with the 5 Hz actuator"):
         assert claim in text
     assert "Quick smoke run" in text

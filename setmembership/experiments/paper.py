@@ -122,6 +122,9 @@ OUTPUT_FILES = ("metrics.json", "report.md", "fig4_tracking.png", "fig5_paramete
 #: are radians and parameter errors fractions there; ``report.md`` shows degrees
 #: and percent.
 UNITS = {
+    "draw": "index of the draw (0: the nominal run; see draw_perturbation)",
+    "bound_scale": "factor of the strips' half-widths in a perturbed draw",
+    "phase": "rad, the disturbance's phase per joint in a perturbed draw",
     "actuator_hz": "Hz (null: ideal actuator)",
     "t_final": "s (simulated)",
     "falsifications_per_interval": "count per 0.5 s load interval",
