@@ -35,7 +35,7 @@ from .._validation import as_float_array, as_positive, as_spd_matrix, as_vector,
 from ..sets.drift import as_drift_set
 from ..status import Status
 
-__all__ = ["KalmanEstimator", "drift_covariance"]
+__all__ = ["KalmanEstimator", "GaussianBaseline", "drift_covariance"]
 
 _NOISE_MODELS = ("uniform", "bound")
 
@@ -74,7 +74,86 @@ def drift_covariance(drift, n):
     return ds.W / (n + 2.0)
 
 
-class KalmanEstimator:
+class GaussianBaseline:
+    """What the Gaussian baselines share: a prior ``N(mean, covariance)`` and a ``k_sigma`` ellipsoid.
+
+    Subclasses (:class:`KalmanEstimator`,
+    :class:`~setmembership.estimators.least_squares.LeastSquaresEstimator`) keep
+    ``_prior_mean`` and give ``center``, ``_variances()`` (the diagonal of the
+    posterior covariance) and ``_quadratic(d)`` (:math:`d^\\top P^{-1} d`).
+    ``contains`` and ``interval_hull`` refer to that confidence ellipsoid, not
+    to a guarantee.
+    """
+
+    @staticmethod
+    def _prior(mean, covariance):
+        """The checked prior ``(mean, covariance)``: a scalar or a diagonal covariance is expanded."""
+        mean = as_vector(mean, "mean")
+        n = mean.shape[0]
+        if n == 0:
+            raise ValueError("mean must have at least one entry")
+        cov = as_float_array(covariance, "covariance", ndim=(0, 1, 2))
+        if cov.ndim == 0:
+            cov = as_positive(cov, "covariance", ndim=0) * np.eye(n)
+        elif cov.ndim == 1:
+            cov = np.diag(as_positive(as_vector(cov, "covariance", n), "covariance"))
+        return mean, as_spd_matrix(cov, "covariance", n)
+
+    @classmethod
+    def from_box(cls, lower, upper, **kwargs):
+        """Prior mean at the box centre, diagonal covariance of a uniform distribution on the box.
+
+        ``P0 = diag((upper - lower)**2 / 12)``. Keyword arguments go to the constructor.
+        """
+        lower = as_vector(lower, "lower")
+        upper = as_vector(upper, "upper", lower.shape[0])
+        if not (lower < upper).all():
+            raise ValueError("lower must be < upper in every component")
+        return cls(0.5 * (lower + upper), (upper - lower) ** 2 / 12.0, **kwargs)
+
+    @property
+    def n_params(self):
+        """Number of parameters."""
+        return self._prior_mean.shape[0]
+
+    def contains(self, theta, tol=0.0, k_sigma=3.0):
+        """Whether ``theta`` lies in the ``k_sigma`` confidence ellipsoid (not a guarantee).
+
+        Parameters
+        ----------
+        theta : array_like (n,)
+        tol : float
+            Relative slack on the squared radius ``k_sigma**2``.
+        k_sigma : float
+            Radius of the ellipsoid in standard deviations.
+        """
+        d = as_vector(theta, "theta", self.n_params) - self.center
+        return bool(self._quadratic(d) <= k_sigma ** 2 * (1.0 + tol))
+
+    def interval_hull(self, k_sigma=3.0):
+        """``mean -/+ k_sigma * sqrt(diag P)``, as ``(lower, upper)`` (``P`` the posterior covariance)."""
+        half = k_sigma * np.sqrt(self._variances())
+        c = self.center
+        return c - half, c + half
+
+    def _rows(self, Phi, y, bound, bounds):
+        """The checked rows ``(Phi, y, b)`` of an ``update_batch`` and their statuses (``NO_INFORMATION``
+        for zero rows, ``UPDATED`` otherwise)."""
+        Phi = as_float_array(Phi, "Phi", ndim=2)
+        m, n = Phi.shape
+        if n != self.n_params:
+            raise ValueError(f"Phi must have {self.n_params} columns, got {n}")
+        y = as_vector(y, "y", m)
+        name = "bound" if bounds is None else "bounds"
+        b = as_positive(one_bound(bound, bounds), name, ndim=(0, 1))
+        b = np.full(m, float(b)) if b.ndim == 0 else as_vector(b, name, m)
+        statuses = np.full(m, int(Status.UPDATED), dtype=np.int8)
+        if m:
+            statuses[~(np.abs(Phi).max(axis=1) > 0)] = int(Status.NO_INFORMATION)
+        return Phi, y, b, statuses
+
+
+class KalmanEstimator(GaussianBaseline):
     """Random-walk Kalman filter on the parameters, with the estimator interface.
 
     Parameters
@@ -105,16 +184,8 @@ class KalmanEstimator:
     """
 
     def __init__(self, mean, covariance, process_noise=0.0, rows_per_sample=1, noise_model="uniform", drift=None):
-        mean = as_vector(mean, "mean")
+        mean, cov = self._prior(mean, covariance)
         n = mean.shape[0]
-        if n == 0:
-            raise ValueError("mean must have at least one entry")
-        cov = as_float_array(covariance, "covariance", ndim=(0, 1, 2))
-        if cov.ndim == 0:
-            cov = as_positive(cov, "covariance", ndim=0) * np.eye(n)
-        elif cov.ndim == 1:
-            cov = np.diag(as_positive(as_vector(cov, "covariance", n), "covariance"))
-        cov = as_spd_matrix(cov, "covariance", n)
         qn = as_float_array(process_noise, "process_noise", ndim=(0, 1))
         qn = np.full(n, float(qn)) if qn.ndim == 0 else as_vector(qn, "process_noise", n)
         if (qn < 0).any():
@@ -140,24 +211,7 @@ class KalmanEstimator:
         self._row_phase = 0
         self.reset()
 
-    @classmethod
-    def from_box(cls, lower, upper, **kwargs):
-        """Prior mean at the box centre, diagonal covariance of a uniform distribution on the box.
-
-        ``P0 = diag((upper - lower)**2 / 12)``. Keyword arguments go to the constructor.
-        """
-        lower = as_vector(lower, "lower")
-        upper = as_vector(upper, "upper", lower.shape[0])
-        if not (lower < upper).all():
-            raise ValueError("lower must be < upper in every component")
-        return cls(0.5 * (lower + upper), (upper - lower) ** 2 / 12.0, **kwargs)
-
     # ------------------------------------------------------------------ state
-    @property
-    def n_params(self):
-        """Number of parameters."""
-        return self._prior_mean.shape[0]
-
     @property
     def center(self):
         """Posterior mean (a copy, shape (n,))."""
@@ -192,25 +246,11 @@ class KalmanEstimator:
         new._row_phase = self._row_phase
         return new
 
-    def contains(self, theta, tol=0.0, k_sigma=3.0):
-        """Whether ``theta`` lies in the ``k_sigma`` confidence ellipsoid (not a guarantee).
+    def _quadratic(self, d):
+        return float(d @ np.linalg.solve(self.filter.P, d))
 
-        Parameters
-        ----------
-        theta : array_like (n,)
-        tol : float
-            Relative slack on the squared radius ``k_sigma**2``.
-        k_sigma : float
-            Radius of the ellipsoid in standard deviations.
-        """
-        d = as_vector(theta, "theta", self.n_params) - self.center
-        return bool(d @ np.linalg.solve(self.filter.P, d) <= k_sigma ** 2 * (1.0 + tol))
-
-    def interval_hull(self, k_sigma=3.0):
-        """``mean -/+ k_sigma * sqrt(diag P)``, as ``(lower, upper)``."""
-        half = k_sigma * np.sqrt(np.diag(self.filter.P))
-        c = self.center
-        return c - half, c + half
+    def _variances(self):
+        return np.diag(self.filter.P)
 
     def __repr__(self):
         return f"KalmanEstimator(n_params={self.n_params}, center={np.array2string(self.center, precision=4)})"
@@ -287,16 +327,9 @@ class KalmanEstimator:
         -------
         ndarray of int8 (m,)
         """
-        Phi = as_float_array(Phi, "Phi", ndim=2)
-        m, n = Phi.shape
-        if n != self.n_params:
-            raise ValueError(f"Phi must have {self.n_params} columns, got {n}")
-        y = as_vector(y, "y", m)
-        name = "bound" if bounds is None else "bounds"
-        b = as_positive(one_bound(bound, bounds), name, ndim=(0, 1))
-        b = np.full(m, float(b)) if b.ndim == 0 else as_vector(b, name, m)
+        Phi, y, b, statuses = self._rows(Phi, y, bound, bounds)
+        m = Phi.shape[0]
         var = b ** 2 / 3.0 if self.noise_model == "uniform" else b ** 2
-        statuses = np.full(m, int(Status.UPDATED), dtype=np.int8)
         kf = self.filter
         i = 0
         while i < m:
@@ -304,8 +337,7 @@ class KalmanEstimator:
                 kf.predict()
             take = min(self.rows_per_sample - self._row_phase, m - i)
             H = Phi[i:i + take]
-            nz = np.abs(H).max(axis=1) > 0
-            statuses[i:i + take][~nz] = int(Status.NO_INFORMATION)
+            nz = statuses[i:i + take] == int(Status.UPDATED)
             if nz.any():
                 kf.update(y[i:i + take][nz].reshape(-1, 1), R=np.diag(var[i:i + take][nz]), H=H[nz])
             self._row_phase = (self._row_phase + take) % self.rows_per_sample

@@ -28,13 +28,14 @@ or as the ``reference`` companion of ``centre="nearest"`` (the robots'
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
 
-from .._validation import as_float_array, as_positive, as_spd_matrix, as_vector, one_bound
+from .._validation import as_vector
 from ..status import Status
+from .kalman import GaussianBaseline
 
 __all__ = ["LeastSquaresEstimator"]
 
 
-class LeastSquaresEstimator:
+class LeastSquaresEstimator(GaussianBaseline):
     """Recursive least squares with a Gaussian prior, information form (see the module notes).
 
     Parameters
@@ -52,37 +53,15 @@ class LeastSquaresEstimator:
     """
 
     def __init__(self, mean, covariance):
-        mean = as_vector(mean, "mean")
+        mean, cov = self._prior(mean, covariance)
         n = mean.shape[0]
-        if n == 0:
-            raise ValueError("mean must have at least one entry")
-        cov = as_float_array(covariance, "covariance", ndim=(0, 1, 2))
-        if cov.ndim == 0:
-            cov = as_positive(cov, "covariance", ndim=0) * np.eye(n)
-        elif cov.ndim == 1:
-            cov = np.diag(as_positive(as_vector(cov, "covariance", n), "covariance"))
-        cov = as_spd_matrix(cov, "covariance", n)
         self._prior_mean = mean.copy()
         self._prior_cov = cov
         self._H0 = cho_solve(cho_factor(cov, lower=True), np.eye(n))
         self._H0 = 0.5 * (self._H0 + self._H0.T)
         self.reset()
 
-    @classmethod
-    def from_box(cls, lower, upper):
-        """Prior mean at the box centre, covariance ``diag((upper - lower)**2 / 12)`` (uniform on the box)."""
-        lower = as_vector(lower, "lower")
-        upper = as_vector(upper, "upper", lower.shape[0])
-        if not (lower < upper).all():
-            raise ValueError("lower must be < upper in every component")
-        return cls(0.5 * (lower + upper), (upper - lower) ** 2 / 12.0)
-
     # ------------------------------------------------------------------ state
-    @property
-    def n_params(self):
-        """Number of parameters."""
-        return self._prior_mean.shape[0]
-
     def _factor(self):
         if self._chol is None:
             self._chol = cho_factor(self._H, lower=True)
@@ -132,25 +111,11 @@ class LeastSquaresEstimator:
         new._center = None if self._center is None else self._center.copy()
         return new
 
-    def contains(self, theta, tol=0.0, k_sigma=3.0):
-        """Whether ``theta`` lies in the ``k_sigma`` confidence ellipsoid (not a guarantee).
+    def _quadratic(self, d):
+        return float(d @ self._H @ d)
 
-        Parameters
-        ----------
-        theta : array_like (n,)
-        tol : float
-            Relative slack on the squared radius ``k_sigma**2``.
-        k_sigma : float
-            Radius of the ellipsoid in standard deviations.
-        """
-        d = as_vector(theta, "theta", self.n_params) - self.center
-        return bool(d @ self._H @ d <= k_sigma ** 2 * (1.0 + tol))
-
-    def interval_hull(self, k_sigma=3.0):
-        """``mean -/+ k_sigma * sqrt(diag(H^-1))``, as ``(lower, upper)``."""
-        half = k_sigma * np.sqrt(np.diag(self.covariance))
-        c = self.center
-        return c - half, c + half
+    def _variances(self):
+        return np.diag(self.covariance)
 
     def __repr__(self):
         return f"LeastSquaresEstimator(n_params={self.n_params})"
@@ -189,18 +154,8 @@ class LeastSquaresEstimator:
         ndarray of int8 (m,)
             ``UPDATED`` per row, ``NO_INFORMATION`` for zero rows.
         """
-        Phi = as_float_array(Phi, "Phi", ndim=2)
-        m, n = Phi.shape
-        if n != self.n_params:
-            raise ValueError(f"Phi must have {self.n_params} columns, got {n}")
-        y = as_vector(y, "y", m)
-        name = "bound" if bounds is None else "bounds"
-        b = as_positive(one_bound(bound, bounds), name, ndim=(0, 1))
-        b = np.full(m, float(b)) if b.ndim == 0 else as_vector(b, name, m)
-        statuses = np.full(m, int(Status.UPDATED), dtype=np.int8)
-        if m:
-            statuses[~(np.abs(Phi).max(axis=1) > 0)] = int(Status.NO_INFORMATION)
-        if m:
+        Phi, y, b, statuses = self._rows(Phi, y, bound, bounds)
+        if Phi.shape[0]:
             W = Phi * (3.0 / (b * b))[:, None]
             G = W.T @ Phi
             self._H += 0.5 * (G + G.T)
