@@ -51,11 +51,10 @@ import json
 import math
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from .output import (InterruptedAfterCommit, OutputDirError, OutputDirectory, SerialExecutor, ignore_sigint,  # noqa: F401
+from .output import (InterruptedAfterCommit, OutputDirError, OutputDirectory, SerialExecutor,  # noqa: F401
                      run_trials)
 
 # OutputDirectory, OutputDirError, InterruptedAfterCommit and SerialExecutor are imported here from
@@ -341,16 +340,14 @@ def compare(plant="arx", trials=20, samples=200, noise=None, seed=0, executor=No
                                             seed, workers)
     cps = _checkpoints(samples)
     t_start = time.perf_counter()
-    own = executor is None
-    if own:
-        # warm up here first: forked workers inherit the compiled kernels, others find them in the cache
+    if executor is None:
+        # warm up here first: forked workers of our own pool inherit the compiled kernels
         warm_up(plant)
-        executor = ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint)
     results = [None] * trials
     if progress is not None:
         progress(0, trials, "trials")  # the rate (and time left) counts from here, after the warm-up
-    run_trials(executor, own, results, progress,
-                lambda i: executor.submit(run_trial, plant, samples, noise, seed, i, cps))
+    run_trials(executor, workers, results, progress,
+               lambda ex, i: ex.submit(run_trial, plant, samples, noise, seed, i, cps))
     W = np.array([r["width_ratio"] for r in results], dtype=float)  # trials x checkpoints x n
     Wp = np.array([r["width_ratio_parallelotope"] for r in results], dtype=float)
     Wx = np.array([r["width_ratio_exact_polytope"] for r in results], dtype=float)
@@ -736,15 +733,13 @@ def compare_drift(plant="regression", drift=0.005, motion="walk", trials=10, sam
                                             DRIFT_DEFAULT_NOISE[plant] if noise is None else noise, seed, workers)
     cps = _drift_checkpoints(samples)
     t_start = time.perf_counter()
-    own = executor is None
-    if own:
+    if executor is None:
         drift_warm_up(plant)
-        executor = ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint)
     results = [None] * trials
     if progress is not None:
         progress(0, trials, "trials")
-    run_trials(executor, own, results, progress,
-                lambda i: executor.submit(run_drift_trial, plant, samples, noise, delta, motion, seed, i, cps))
+    run_trials(executor, workers, results, progress,
+               lambda ex, i: ex.submit(run_drift_trial, plant, samples, noise, delta, motion, seed, i, cps))
     summary = {}
     for name in results[0]["methods"]:
         W = np.array([r["methods"][name]["width_ratio"] for r in results], dtype=float)  # trials x cps x n

@@ -13,7 +13,7 @@
 import os
 import shutil
 import tempfile
-from concurrent.futures import Executor, Future, as_completed
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, as_completed
 
 __all__ = ["OutputDirError", "InterruptedAfterCommit", "OutputDirectory", "SerialExecutor", "ignore_sigint", "run_trials"]
 
@@ -181,29 +181,33 @@ def ignore_sigint():
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def run_trials(executor, own, results, progress, submit):
-    """Run trial ``i`` as ``submit(i)`` (a future) for every slot of ``results``, in place.
+def run_trials(executor, workers, results, progress, submit):
+    """Run trial ``i`` as ``submit(executor, i)`` (a future) for every slot of ``results``, in place.
 
-    On an error or Ctrl-C an executor of our own (``own``) stops at once: the
-    trials not started are cancelled and our running workers ended.
+    Without an ``executor`` a process pool of our own is made (``workers``
+    processes, Ctrl-C left to this process) and shut down at the end; on an
+    error or Ctrl-C it stops at once: the trials not started are cancelled and
+    its running workers ended. An executor the caller gave is left running.
 
     Parameters
     ----------
-    executor : concurrent.futures.Executor
-        Where ``submit`` sends the trials.
-    own : bool
-        The executor was made for this call: shut it down at the end (at once,
-        with its workers ended, on an error or Ctrl-C).
+    executor : concurrent.futures.Executor or None
+        Where the trials go; None: a :class:`~concurrent.futures.ProcessPoolExecutor` of our own.
+    workers : int or None
+        Processes of our own pool (None: as many as CPUs).
     results : list
         One slot per trial, filled in place with each trial's result.
     progress : callable or None
         ``progress(done, total, label)`` after each finished trial.
     submit : callable
-        ``submit(i)`` submits trial ``i`` and returns its future.
+        ``submit(executor, i)`` submits trial ``i`` and returns its future.
     """
+    own = executor is None
+    if own:
+        executor = ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint)
     trials = len(results)
     try:
-        futs = {submit(i): i for i in range(trials)}
+        futs = {submit(executor, i): i for i in range(trials)}
         for n_done, fut in enumerate(as_completed(futs), 1):
             results[futs[fut]] = fut.result()
             if progress is not None:

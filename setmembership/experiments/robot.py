@@ -995,9 +995,7 @@ def run_robot(name="ur5", out="results_robot", controllers=None, trials=10, t_fi
     dict
         The metrics (also in ``robot_metrics.json``).
     """
-    from concurrent.futures import ProcessPoolExecutor
-
-    from .output import OutputDirectory, ignore_sigint, run_trials
+    from .output import OutputDirectory, run_trials
 
     t_final, slow_t_final, interval = float(t_final), float(slow_t_final), float(interval)
     payload = None if payload is None else float(payload)
@@ -1027,9 +1025,6 @@ def run_robot(name="ur5", out="results_robot", controllers=None, trials=10, t_fi
         raise ValueError("controllers: none of them runs in the chosen profiles")
     with OutputDirectory(out, OUTPUT_FILES) as tmp:  # fails here, before computing, if out is not usable
         t_start = time.perf_counter()
-        own = executor is None
-        if own:
-            executor = ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint)
         results = [None] * len(jobs)
 
         def report(done, total, text):
@@ -1037,9 +1032,8 @@ def run_robot(name="ur5", out="results_robot", controllers=None, trials=10, t_fi
                 prof, c, i = jobs[int(text.split()[-1])]
                 progress(done, total, f"{name}: {prof}, {c}, trial {i}")
 
-        run_trials(executor, own, results, report,
-                    lambda j: executor.submit(run_robot_trial, name, jobs[j][0], jobs[j][1], jobs[j][2], seed,
-                                              options))
+        run_trials(executor, workers, results, report,
+                   lambda ex, j: ex.submit(run_robot_trial, name, jobs[j][0], jobs[j][1], jobs[j][2], seed, options))
         cfg = _config(arm, None)
         metrics = {"robot": name, "n_dof": arm.n_dof, "n_params": arm.n_params,
                    "dbar": [float(v) for v in 2.0 * np.asarray(cfg["disturbance"])], "sample_time_s": 1e-3,
