@@ -438,7 +438,6 @@ class PolytopeEstimator(DriftOption):
 
     def _lp_sync(self, m):
         """Make the incremental LP hold the prior rows and the first ``m`` strips (appended, or rebuilt)."""
-        n = self._n
         lp = self._lp
         if lp.ends is None:
             lp.clear(capacity=max(64, 2 * (self._A0.shape[0] + 2 * m)))
@@ -633,26 +632,9 @@ class PolytopeEstimator(DriftOption):
             self.last_solve = _record("chebyshev", t0, [res1], K, "infeasible")
             raise InconsistentDataError(f"the feasible set is empty (inscribed radius {r1:.3g})",
                                         row=-1, residual=float("nan"), bound=float("nan"))
-        x = x1
-        x2 = None
         results = [res1]
-        if not isinstance(res1, LPResult):
-            x2 = self._lp.tiebreak(r1 - config.LP_TIE_RTOL * abs(r1), ref, self._outer_lower, self._outer_upper, res1)
-            self.n_solves += 1
-            results.append(self._lp.last_tiebreak)
-            if x2 is None:  # not certified or not unique: HiGHS decides, over the rows it was always given
-                self.n_lp_fallbacks += 1
-                An, bn = self._halfspaces(normalise=True)
-        if x2 is None:
-            res2 = tiebreak_lp(An, bn, r1, ref)
-            self.n_solves += 1
-            results.append(res2)
-            if res2.status == 0 and res2.x is not None:
-                x2 = res2.x[:n] + 0.0
-        if x2 is not None:
-            # numerical trouble in the tie-break (a thin set): keep the stage-1 point
-            if float((bn - An @ x2).min()) >= min(r1, 0.0) - self._empty_tol(x2):
-                x = x2
+        x, An, bn = self._tiebreak_stage(x1, r1, res1, r1 - config.LP_TIE_RTOL * abs(r1), r1, min(r1, 0.0), ref,
+                                         An, bn, results)
         slack = bn - An @ x
         radius = float(slack.min())
         degenerate = r1 <= self._empty_tol(x1)
@@ -664,6 +646,35 @@ class PolytopeEstimator(DriftOption):
         if self._verifies(x):
             self._witness = x.copy()
         return x.copy(), radius
+
+    def _tiebreak_stage(self, x1, r1, res1, r_incremental, r_highs, r_accept, ref, An, bn, results):
+        """Stage 2 of a centre: the point with inscribed radius >= the floor nearest (L1) to ``ref``.
+
+        The incremental LP warm-started from stage 1 (floor ``r_incremental``);
+        HiGHS over the normalised rows (floor ``r_highs``) when stage 1 came from
+        HiGHS or the incremental answer is not certified or not unique (counted in
+        ``n_lp_fallbacks``). The stage-2 point replaces ``x1`` only if its slack on
+        the rows is at least ``r_accept`` (numerical trouble on a thin set keeps
+        the stage-1 point). Appends the LP records to ``results``; returns the
+        point and the rows ``(An, bn)`` it was checked against.
+        """
+        x2 = None
+        if not isinstance(res1, LPResult):
+            x2 = self._lp.tiebreak(r_incremental, ref, self._outer_lower, self._outer_upper, res1)
+            self.n_solves += 1
+            results.append(self._lp.last_tiebreak)
+            if x2 is None:  # not certified or not unique: HiGHS decides, over the rows it was always given
+                self.n_lp_fallbacks += 1
+                An, bn = self._halfspaces(normalise=True)
+        if x2 is None:
+            res2 = tiebreak_lp(An, bn, r_highs, ref)
+            self.n_solves += 1
+            results.append(res2)
+            if res2.status == 0 and res2.x is not None:
+                x2 = res2.x[:self._n] + 0.0
+        if x2 is not None and float((bn - An @ x2).min()) >= r_accept - self._empty_tol(x2):
+            return x2, An, bn
+        return x1, An, bn
 
     def nearest_point(self, reference):
         r"""The point of the set closest to ``reference`` in the L1 norm (``reference`` itself when inside).
@@ -708,23 +719,7 @@ class PolytopeEstimator(DriftOption):
                                         row=-1, residual=float("nan"), bound=float("nan"))
         r_min = min(r1, 0.0)
         results = [res1]
-        x2 = None
-        if not isinstance(res1, LPResult):
-            x2 = self._lp.tiebreak(r_min, ref, self._outer_lower, self._outer_upper, res1)
-            self.n_solves += 1
-            results.append(self._lp.last_tiebreak)
-            if x2 is None:
-                self.n_lp_fallbacks += 1
-                An, bn = self._halfspaces(normalise=True)
-        if x2 is None:
-            res2 = tiebreak_lp(An, bn, r_min, ref)
-            self.n_solves += 1
-            results.append(res2)
-            if res2.status == 0 and res2.x is not None:
-                x2 = res2.x[:self._n] + 0.0
-        x = x1
-        if x2 is not None and float((bn - An @ x2).min()) >= r_min - self._empty_tol(x2):
-            x = x2
+        x, An, bn = self._tiebreak_stage(x1, r1, res1, r_min, r_min, r_min, ref, An, bn, results)
         self.last_solve = _record("nearest", t0, results, An.shape[0], "optimal")
         return x.copy()
 
